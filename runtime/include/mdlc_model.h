@@ -97,7 +97,45 @@ typedef struct mdlc_model {
      * 1): adaptive methods use the absolute tolerance tol*state_nominal[k].
      * NULL: all 1. */
     const double *state_nominal;
+
+    /* ---- events; zero / NULL in a model without discontinuities.
+     * Between events every relation keeps the value it had at the last event
+     * (evaluate is smooth); the runtime watches the zero-crossing functions,
+     * stops at a root (or at a time event) and calls event_update there. */
+
+    /* Length of v: the n_vars reported variables, then the model's event
+     * memory (relation values, pre() values, sample and when flags), which
+     * evaluate only reads. 0: n_vars. Callers allocate and save n_work. */
+    int n_work;
+    int n_zero_crossings;
+    /* n_zero_crossings texts "relation at file:line:col" for messages */
+    const char *const *zero_crossing_text;
+    /* g[k], k < n_zero_crossings, at (t, x); v must be consistent with
+     * (t, x) (evaluate was called there). An event is due when some g[k]
+     * changes sign (or reaches 0 from nonzero). */
+    int (*zero_crossings)(double t, const double *x, const double *p, const double *v, double *g);
+    /* The event iteration at t (v consistent with (t, x)): relations take
+     * their values at t, when-clauses fire, discrete variables and pre()
+     * values update until nothing changes; reinit() writes x. `initial` is 1
+     * for the initialization event at the start time (initial() is true,
+     * when-clauses on other conditions do not fire, sample instants at the
+     * start time do). On return v is consistent with (t, x). *flags gets
+     * MDLC_EVENT_* bits. Returns MDLC_OK, or MDLC_ERROR (reported: a failed
+     * assert, an iteration that does not settle). */
+    int (*event_update)(double t, double *x, const double *p, double *v, int initial, int *flags);
+    /* The earliest time event strictly after t (sample instants): returns 1
+     * and sets *t_event, or 0 when there is none. May be NULL. */
+    int (*next_time_event)(double t, const double *p, double *t_event);
+    /* assert()s of the continuous part at (t, v consistent): MDLC_OK,
+     * MDLC_WARNING (reported, go on) or MDLC_ERROR (reported). May be NULL. */
+    int (*check_assertions)(double t, const double *p, const double *v);
 } mdlc_model;
+
+/* event_update *flags */
+enum {
+    MDLC_EVENT_STATES_CHANGED = 1, /* reinit() changed x: integrators restart */
+    MDLC_EVENT_TERMINATE = 2       /* terminate() was called: stop after this event */
+};
 
 /* Defined by the generated model.c. */
 extern const mdlc_model mdlc_generated_model;

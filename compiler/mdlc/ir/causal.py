@@ -62,3 +62,8 @@ class CausalModel:
     # ir.source.Diagnostic warnings of the structure stage (e.g. a fixed start
     # value that would over-determine the initial state and is not used)
     warnings: list = field(default_factory=list)
+    # ir.events.EventInfo (None: a purely continuous model); its memory slots
+    # follow the outputs in v, in the order `memory` lists them
+    events: object | None = None
+    memory: list[str] = field(default_factory=list)
+    functions: dict = field(default_factory=dict)  # ir.functions.FlatFunction by name

@@ -30,7 +30,9 @@ class ElementKind(IntEnum):
 @dataclass(slots=True)
 class FlatVariable:
     name: str  # 'R1.v', 'R[3].i'
-    variability: str  # 'constant' | 'parameter' | 'continuous'
+    # 'constant' | 'parameter' | 'discrete' (changes only at events: declared
+    # `discrete`, an Integer or Boolean variable, or assigned in a when-clause) | 'continuous'
+    variability: str
     causality: str  # 'input' | 'output' | 'local'
     type: str  # 'Real' | 'Integer' | 'Boolean'
     span: Span
@@ -141,3 +143,10 @@ class FlatModel:
     multibody_parts: list[tuple[str, str]] = field(default_factory=list)
     frame_connections: list[Connection] = field(default_factory=list)
     multibody: object | None = None
+    # discontinuities and discrete time (ir.events): when-clauses and asserts as
+    # elaborated; the events stage fills `events` (relations, samples, memory)
+    when_clauses: list = field(default_factory=list)  # ir.events.WhenClause
+    assertions: list = field(default_factory=list)  # ir.events.Assertion
+    events: object | None = None  # ir.events.EventInfo, set by the events stage
+    # user functions called in expressions (ir.functions.FlatFunction), by qualified name
+    functions: dict = field(default_factory=dict)
