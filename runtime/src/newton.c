@@ -12,7 +12,9 @@
  *     for all i (tested before and after each step), or
  *   - after a step, the next simplified Newton correction (J^-1 r_new with
  *     the factors at hand, no new Jacobian) is below tol*(|z_i| + 1e-10)
- *     for every i.
+ *     for every i, or
+ *   - no step length decreases |r| (it is at its noise level) and the full
+ *     step is below tol*(|z_i| + 1) for every i.
  * A linear block therefore converges after one Jacobian and one step.
  * The residual is always last evaluated at the returned z (the model's
  * residual callback usually leaves its variables in place).
@@ -87,11 +89,11 @@ static int at_rounding_level(int n, const double *r, double rscale)
     return 1;
 }
 
-/* |dz_i| <= tol*(|z_i| + 1e-10) for all i */
-static int small_step(int n, const double *dz, const double *z, double tol)
+/* |dz_i| <= tol*(|z_i| + abs_floor) for all i */
+static int small_step(int n, const double *dz, const double *z, double tol, double abs_floor)
 {
     for (int i = 0; i < n; i++)
-        if (!(fabs(dz[i]) <= tol * (fabs(z[i]) + 1e-10)))
+        if (!(fabs(dz[i]) <= tol * (fabs(z[i]) + abs_floor)))
             return 0;
     return 1;
 }
@@ -142,10 +144,15 @@ int mdlc_newton_solve(int n, double *z, mdlc_residual_fn residual, mdlc_jacobian
             ft = -1.0;
         }
         if (ft < 0) {
-            /* no decrease: fine when the full step is already within tol */
+            /* no decrease: the residual is at its noise level. Fine when the full
+             * step is within tol, absolutely for unknowns near zero (the
+             * integrators' absolute tolerance is tol too): a torn block's unknown
+             * that passes through zero (an acceleration at rest) has no relative
+             * scale, and its residual's terms may be far larger than J*z. */
             for (int i = 0; i < n; i++)
                 z[i] = z0[i] + dz[i];
-            if (small_step(n, dz, z, tol) && residual(ctx, z, r) == MDLC_OK && sumsq(n, r) >= 0)
+            if (small_step(n, dz, z, tol, 1.0) && residual(ctx, z, r) == MDLC_OK &&
+                sumsq(n, r) >= 0)
                 return MDLC_OK;
             memcpy(z, z0, (size_t)n * sizeof *z);
             residual(ctx, z, r); /* leave the caller's variables at z */
@@ -159,7 +166,7 @@ int mdlc_newton_solve(int n, double *z, mdlc_residual_fn residual, mdlc_jacobian
         for (int i = 0; i < n; i++) /* simplified Newton correction */
             rt[i] = -r[i];
         mdlc_lu_solve(n, J, iwork, rt);
-        if (small_step(n, rt, z, tol))
+        if (small_step(n, rt, z, tol, 1e-10))
             return MDLC_OK;
     }
     return fail(n, "no convergence");

@@ -6,7 +6,10 @@ the signals of each case's comparisonSignals.txt.
 * CauerLowPassAnalog      linear LC ladder with two capacitor loops (5 states of 7 stores),
                           a 1 V step at t = 1;
 * ShowSaturatingInductor  the atan flux law of Electrical.SaturatingInductor, its current
-                          scale Ipar solved from an initial equation.
+                          scale Ipar solved from an initial equation;
+* DCPM_Start              a permanent-magnet DC machine started on a voltage ramp, then
+                          loaded by a torque step (time events at the ramp ends and the
+                          step; rotor and load inertia form a rigid loop solved by Newton).
 
 The references live outside the repository (/work/shared/reference-results, or
 $MDLC_REFERENCE_RESULTS); without them the comparisons are skipped.
@@ -24,7 +27,7 @@ from conftest import EXAMPLES, ROOT, mdlc
 
 REFS = Path(os.environ.get("MDLC_REFERENCE_RESULTS")
             or ROOT.parent / "shared" / "reference-results")
-CASES = ["CauerLowPassAnalog", "ShowSaturatingInductor"]
+CASES = ["CauerLowPassAnalog", "ShowSaturatingInductor", "DCPM_Start"]
 
 
 def _ref(case: str) -> tuple[Path, Path]:

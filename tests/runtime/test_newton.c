@@ -12,7 +12,9 @@ typedef struct {
 
 /* kind 0: linear A z = b (n=3); 1: z - cos(z) = 0; 2: circle x^2+y^2=4 and
  * x*y = 1; 3: z^2 + 1 = 0 (no real root); 4: singular 2x2; 5: residual error;
- * 6: atan(z) = 0 (plain Newton diverges from |z| > 1.39) */
+ * 6: atan(z) = 0 (plain Newton diverges from |z| > 1.39); 7: a root at z = 0
+ * whose residual has a rounding floor of 2.4e-14 (large terms that cancel: the
+ * residual never gets smaller, and J*z there is no measure of its terms) */
 static int residual(void *ctx, const double *z, double *r)
 {
     problem *pb = ctx;
@@ -33,6 +35,7 @@ static int residual(void *ctx, const double *z, double *r)
         r[1] = 2.0 * z[0] + 2.0 * z[1] - 3.0;
         return MDLC_OK;
     case 6: r[0] = atan(z[0]); return MDLC_OK;
+    case 7: r[0] = 0.3 * z[0] + (z[0] >= 0 ? 2.4e-14 : -2.4e-14); return MDLC_OK;
     default: return MDLC_ERROR;
     }
 }
@@ -48,6 +51,7 @@ static int jacobian(void *ctx, const double *z, double *J)
     case 3: J[0] = 2 * z[0]; return MDLC_OK;
     case 4: J[0] = 1; J[1] = 1; J[2] = 2; J[3] = 2; return MDLC_OK;
     case 6: J[0] = 1.0 / (1.0 + z[0] * z[0]); return MDLC_OK;
+    case 7: J[0] = 0.3; return MDLC_OK;
     default: J[0] = 1; return MDLC_OK;
     }
 }
@@ -111,6 +115,11 @@ static void test_newton(void)
 
     pb.kind = 6; /* needs the line search */
     z[0] = 10.0;
+    CHECK(solve(&pb, 1, z) == MDLC_OK);
+    CHECK_NEAR(z[0], 0.0, 1e-12);
+
+    pb.kind = 7; /* accepted at the noise floor, not reported as a failure */
+    z[0] = 0.0;
     CHECK(solve(&pb, 1, z) == MDLC_OK);
     CHECK_NEAR(z[0], 0.0, 1e-12);
 
