@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 MDLC   := $(VENV)/bin/mdlc
 OUT    ?= out
 
-.PHONY: setup run test test-python test-runtime bench golden clean
+.PHONY: setup run test test-python test-runtime bench bench-quick golden clean
 
 setup: $(VENV)/.installed
 
@@ -30,9 +30,14 @@ test-python:
 test-runtime:
 	$(MAKE) -C runtime test BUILD=$(CURDIR)/build/runtime
 
+# the scalable models, the peers (installed into ~/.cache/mdlc-bench on first
+# use), speed against reference integrators: writes docs/benchmarks.md
 bench: setup
-	$(PY) tests/bench/bench_compile.py
+	$(PY) bench/run.py
 	$(PY) tests/bench/bench_stiff.py
+
+bench-quick: setup
+	$(PY) bench/run.py --quick --out $(OUT)/benchmarks-quick.md
 
 golden: setup
 	$(PY) tests/golden/regenerate.py

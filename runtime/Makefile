@@ -6,7 +6,7 @@ CFLAGS = -std=c99 -Wall -Wextra -Werror -pedantic -O2
 SANFLAGS = -g -fno-omit-frame-pointer -fsanitize=address,undefined -fno-sanitize-recover=all
 AR = ar
 
-SRCS = status.c newton.c linsys.c implicit.c solver.c rk4.c dopri5.c bdf.c auto.c csv.c \
+SRCS = status.c newton.c linsys.c implicit.c solver.c rk4.c dopri5.c bdf.c auto.c events.c csv.c \
        simulate.c cli.c
 HDRS = $(wildcard include/*.h) $(wildcard src/*.h)
 OBJS = $(SRCS:%.c=$(BUILD)/obj/%.o)

@@ -2,15 +2,24 @@
 
 The runtime is compiled once per runtime version into the cache
 ($MDLC_CACHE, default ~/.cache/mdlc) as a static library; a model is
-compiled against it. Compiler output is shown only when gcc fails.
+compiled against it. Compiler output is shown only when gcc fails. Built
+simulators are kept in the cache's models/ folder, keyed by a hash of the C
+text, the flags, the compiler and the runtime: an unchanged model is not
+compiled twice.
+
+External functions (codegen/cfunctions.py): when the sources hold
+model_build.json, its include and library directories, libraries and C
+sources join the gcc command, and the user's C files join the cache key.
 """
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 import shutil
 import subprocess
 import tempfile
+from dataclasses import dataclass
 from pathlib import Path
 
 from .ir.source import MdlcError
@@ -48,11 +57,69 @@ def _cc() -> str:
     return cc
 
 
-def _run(cmd: list[str], what: str) -> None:
+def _run(cmd: list[str], what: str, user_code: bool = False) -> None:
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
-        raise MdlcError(f"{what} failed (this is a bug in mdlc, please report it):\n"
-                        + proc.stderr[-4000:])
+        why = "check the C code of the model's external functions" if user_code else \
+            "this is a bug in mdlc, please report it"
+        raise MdlcError(f"{what} failed ({why}):\n" + proc.stderr[-4000:])
+
+
+BUILD_FILE = "model_build.json"  # codegen: what external functions need (cfunctions.py)
+
+
+@dataclass(frozen=True, slots=True)
+class ExternalBuild:
+    """The C build needs of a model's external functions (from model_build.json)."""
+
+    include_directories: tuple[str, ...] = ()
+    library_directories: tuple[str, ...] = ()
+    libraries: tuple[str, ...] = ()
+    sources: tuple[str, ...] = ()  # C files compiled with the model
+
+    def compile_flags(self) -> list[str]:
+        return [f for d in self.include_directories for f in ("-I", d)]
+
+    def link_flags(self) -> list[str]:
+        return [f for d in self.library_directories for f in ("-L", d)] + \
+            [f"-l{lib}" for lib in self.libraries]
+
+
+def external_build(sources: dict[str, str]) -> ExternalBuild | None:
+    """What model_build.json asks for; None for a model without external functions."""
+    text = sources.get(BUILD_FILE)
+    if text is None:
+        return None
+    data = json.loads(text)
+    for lib in data.get("libraries", []):
+        if not lib or lib.startswith("-") or any(ch.isspace() for ch in lib):
+            raise MdlcError(f"Library annotation '{lib}': give a library name such as \"m\" "
+                            "(for -lm)")
+    return ExternalBuild(*(tuple(data.get(key, [])) for key in
+                           ("include_directories", "library_directories", "libraries",
+                            "sources")))
+
+
+def _external_digest(ext: ExternalBuild | None, digest) -> None:
+    """The user's C files go into the cache key: editing them rebuilds the simulator."""
+    if ext is None:
+        return
+    files = [Path(f) for f in ext.sources]
+    for d in ext.include_directories:
+        if Path(d).is_dir():
+            files += sorted(p for p in Path(d).iterdir() if p.is_file())
+    for f in files:
+        digest.update(b"\0" + str(f).encode() + b"\0")
+        try:
+            digest.update(f.read_bytes())
+        except OSError:
+            pass
+
+
+def _model_warnings(ext: ExternalBuild | None) -> list[str]:
+    # the user's C code (Include annotations, sources) is compiled with the model:
+    # its warnings must not fail the build (mdlc's own code is checked without it)
+    return WARNINGS if ext is None else [w for w in WARNINGS if w != "-Werror"]
 
 
 def runtime_library(extra_flags: list[str] | None = None) -> tuple[Path, Path]:
@@ -83,34 +150,92 @@ def runtime_library(extra_flags: list[str] | None = None) -> tuple[Path, Path]:
     return lib, rt / "include"
 
 
+def _cc_identity() -> str:
+    """The compiler's own version text: a different gcc must not reuse a cached build."""
+    global _CC_IDENTITY
+    cc = _cc()
+    if _CC_IDENTITY is None or _CC_IDENTITY[0] != cc:
+        proc = subprocess.run([cc, "--version"], capture_output=True, text=True)
+        _CC_IDENTITY = (cc, f"{shutil.which(cc)}\n{proc.stdout}")
+    return _CC_IDENTITY[1]
+
+
+_CC_IDENTITY: tuple[str, str] | None = None
+
+
+def model_cache_path(sources: dict[str, str], extra_flags: list[str] | None = None,
+                     opt: str = MODEL_OPT) -> Path:
+    """Where the simulator built from exactly these sources and flags is cached.
+
+    The key hashes everything that goes into the executable: the C text, the
+    gcc flags, the compiler's identity and the runtime library (whose folder
+    name is the hash of its sources and flags).
+    """
+    lib, _ = runtime_library(extra_flags)
+    ext = external_build(sources)
+    flags = _model_warnings(ext) + MODEL_OPT_FLAGS[opt] + (extra_flags or [])
+    digest = hashlib.sha256("\0".join([lib.parent.name, _cc_identity(), *flags]).encode())
+    for key in sorted(sources):
+        digest.update(b"\0" + key.encode() + b"\0")
+        digest.update(sources[key].encode())
+    _external_digest(ext, digest)
+    return cache_dir() / "models" / digest.hexdigest()[:24]
+
+
 def build_executable(sources: dict[str, str], output: Path, extra_flags: list[str] | None = None,
-                     keep_sources: Path | None = None, opt: str = MODEL_OPT) -> Path:
-    """Write the generated sources, compile and link them into `output`."""
+                     keep_sources: Path | None = None, opt: str = MODEL_OPT,
+                     cache: bool = True) -> Path:
+    """Write the generated sources, compile and link them into `output`.
+
+    With `cache`, an executable built before from the same sources and flags
+    is copied instead of running gcc again, and a new build is kept there.
+    """
     lib, include = runtime_library(extra_flags)
-    flags = WARNINGS + MODEL_OPT_FLAGS[opt] + (extra_flags or [])
+    ext = external_build(sources)
+    for path in ext.sources if ext is not None else ():
+        if not Path(path).is_file():
+            raise MdlcError(f"the C source '{path}' of an external function does not exist")
+    flags = _model_warnings(ext) + MODEL_OPT_FLAGS[opt] + (extra_flags or [])
+    cached = model_cache_path(sources, extra_flags, opt) if cache else None
+    output = Path(output)
+    output.parent.mkdir(parents=True, exist_ok=True)
+    hit = cached is not None and cached.is_file()
     with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
         src_dir = Path(keep_sources) if keep_sources else Path(tmp)
         src_dir.mkdir(parents=True, exist_ok=True)
         c_files = []
         for name, text in sources.items():
-            (src_dir / name).write_text(text, encoding="utf-8")
+            if keep_sources or not hit:
+                (src_dir / name).write_text(text, encoding="utf-8")
             if name.endswith(".c"):
                 c_files.append(str(src_dir / name))
-        output.parent.mkdir(parents=True, exist_ok=True)
-        _run([_cc(), *flags, "-I", str(include), *c_files, str(lib), "-lm", "-o", str(output)],
-             "compiling the generated model")
+        if hit:
+            assert cached is not None
+            if cached.resolve() != output.resolve():
+                shutil.copy(cached, output)
+            return output
+        target = Path(tmp) / "sim" if cached is not None else output
+        if ext is None:
+            _run([_cc(), *flags, "-I", str(include), *c_files, str(lib), "-lm", "-o",
+                  str(target)], "compiling the generated model")
+        else:
+            _run([_cc(), *flags, "-I", str(include), *ext.compile_flags(), *c_files,
+                  *ext.sources, str(lib), *ext.link_flags(), "-lm", "-o", str(target)],
+                 "compiling the generated model with its external C code", user_code=True)
+        if cached is not None:
+            cached.parent.mkdir(parents=True, exist_ok=True)
+            if cached.resolve() != output.resolve():
+                shutil.copy(target, output)
+            os.replace(target, cached)  # atomic: a concurrent build sees all or nothing
     return output
 
 
-def cached_executable(sources: dict[str, str], name: str, opt: str = MODEL_OPT) -> Path:
-    """The simulator for these sources in the cache, built when missing."""
-    lib, _ = runtime_library()
-    digest = hashlib.sha256(f"{lib.parent.name} -O{opt}".encode())
-    for key in sorted(sources):
-        digest.update(key.encode())
-        digest.update(sources[key].encode())
-    safe = "".join(ch if ch.isalnum() else "_" for ch in name)[:40]
-    exe = cache_dir() / "models" / f"{safe}-{digest.hexdigest()[:16]}"
+def cached_executable(sources: dict[str, str], name: str = "", opt: str = MODEL_OPT) -> Path:
+    """The simulator for these sources in the cache, built when missing.
+
+    (`name` is accepted for older callers; the cache is keyed by content.)
+    """
+    exe = model_cache_path(sources, opt=opt)
     if not exe.is_file():
         build_executable(sources, exe, opt=opt)
     return exe

@@ -36,6 +36,9 @@ def _add_opt_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("-O", dest="opt", choices=("0", "1", "2"), default="1",
                    help="gcc optimization level for the generated model (default 1; "
                         "0 builds very large models fastest)")
+    p.add_argument("--no-cache", dest="cache", action="store_false",
+                   help="always run gcc, ignoring (and not filling) the cache of built "
+                        "simulators in $MDLC_CACHE (default ~/.cache/mdlc)")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -136,27 +139,43 @@ def _check(args) -> int:
 
 
 def _build(args) -> int:
-    from .build import build_executable
+    from .build import build_executable, model_cache_path
     c = _compile(args)
     out = Path(args.output or c.model_name.split(".")[-1])
     t0 = time.perf_counter()
+    hit = args.cache and model_cache_path(c.sources, opt=args.opt).is_file()
     build_executable(c.sources, out, keep_sources=Path(args.keep_c) if args.keep_c else None,
-                     opt=args.opt)
+                     opt=args.opt, cache=args.cache)
     if args.timings:
-        print(f"  {'gcc':12s} {(time.perf_counter() - t0) * 1000:9.1f} ms", file=sys.stderr)
+        print(f"  {'gcc':12s} {(time.perf_counter() - t0) * 1000:9.1f} ms"
+              + (" (cached)" if hit else ""), file=sys.stderr)
     print(f"built {out}")
     return 0
 
 
 def _simulate(args) -> int:
-    from .build import cached_executable
+    import tempfile
+
+    from .build import build_executable, cache_dir, model_cache_path
     c = _compile(args)
-    exe = cached_executable(c.sources, c.model_name, opt=args.opt)
     extra = list(args.extra)
     if not any(a == "--output" or a.startswith("--output=") for a in extra):
         extra += ["--output", f"{c.model_name.split('.')[-1]}_res.csv"]
-    sys.stdout.flush()
-    return subprocess.call([str(exe), *extra], env=os.environ.copy())
+    t0 = time.perf_counter()
+    with tempfile.TemporaryDirectory(dir=cache_dir()) as tmp:
+        if args.cache:
+            exe = model_cache_path(c.sources, opt=args.opt)
+            hit = exe.is_file()
+            if not hit:
+                build_executable(c.sources, exe, opt=args.opt)
+        else:
+            hit = False
+            exe = build_executable(c.sources, Path(tmp) / "sim", opt=args.opt, cache=False)
+        if args.timings:
+            print(f"  {'gcc':12s} {(time.perf_counter() - t0) * 1000:9.1f} ms"
+                  + (" (cached)" if hit else ""), file=sys.stderr)
+        sys.stdout.flush()
+        return subprocess.call([str(exe), *extra], env=os.environ.copy())
 
 
 if __name__ == "__main__":

@@ -12,6 +12,8 @@ from pathlib import Path
 
 from . import codegen
 from .elaborate import elaborate
+from .functions import attach_functions, functions as inline_functions
+from .events import events
 from .multibody import multibody
 from .graph import build_graph
 from .ir import ast
@@ -124,11 +126,19 @@ def _compile(c: Compilation, until: str) -> Compilation:
     # 1. instantiate the component tree and flatten it
     with timed("elaborate"):
         c.flat = elaborate(c.library, c.model_name, redeclare=c.redeclare)
+    # 1a. user functions: inline what can be; opaque calls get hidden variables
+    if c.flat.functions:
+        with timed("functions"):
+            c.flat = inline_functions(c.flat)
+    with timed("units"):
         c.warnings = check_units(c.flat)  # dimensional consistency of the model's equations
     # 1b. MultiBody: composite bodies, redundant joints, equations of motion
     if c.flat.multibody_parts:
         with timed("multibody"):
             c.flat = multibody(c.flat)
+    # 1c. events: relations, pre/sample/initial() become event memory (ir.events)
+    with timed("events"):
+        c.flat = events(c.flat)
     if until == "flat":
         return c
     # 2. union of the terminal graphs
@@ -147,6 +157,7 @@ def _compile(c: Compilation, until: str) -> Compilation:
         c.warnings += c.causal.warnings
         # base names only: generated code never carries this machine's paths
         c.causal.source_files = [Path(c.main.path).name] if c.main is not None else []
+        attach_functions(c.causal, c.flat)
     if until == "causal":
         return c
     # 5. C sources

@@ -24,6 +24,8 @@ from typing import Union
 
 from .ir import ast
 from .ir import expr as fx
+from .ir import functions as ff
+from .ir.events import Assertion, WhenAction, WhenBranch, WhenClause
 from .ir.flat import (REFERENCE, Connection, Domain, Edge, ElementKind, Experiment,
                       FlatEquation, FlatModel, FlatVariable, ReplaceableChoice,
                       Terminal)
@@ -32,6 +34,8 @@ from .library import BUILTIN_TYPES, ClassNode, Library
 from .structure.matching import maximum_matching
 
 Value = Union[fx.Expr, list]  # a scalar expression or a (nested) list of them
+
+_PARAMETRIC = ("parameter", "constant")
 
 ATTRIBUTES = {"start", "fixed", "unit", "min", "max", "nominal", "quantity", "displayUnit",
               "stateSelect", "unbounded"}
@@ -149,6 +153,8 @@ class Expanded:
     short_mods: list[tuple[ast.Modification, ClassNode]]  # modifiers of short definitions
     short_prefixes: tuple[str | None, str | None]  # variability, causality from short defs
     dims: list[tuple[ast.Expr, ClassNode]]
+    algorithms: list[tuple[ast.Algorithm, ClassNode]] = field(default_factory=list)
+    initial_algorithms: list[tuple[ast.Algorithm, ClassNode]] = field(default_factory=list)
 
 
 @dataclass
@@ -159,9 +165,10 @@ class Ctx:
     inst: Inst | None
     lexical: ClassNode
     loop: dict[str, float] = field(default_factory=dict)
+    locals: dict[str, Value] | None = None  # inside a function: its variables
 
     def with_loop(self, name: str, value: float) -> "Ctx":
-        return Ctx(self.inst, self.lexical, {**self.loop, name: value})
+        return Ctx(self.inst, self.lexical, {**self.loop, name: value}, self.locals)
 
 
 # ============================================================ the elaborator
@@ -198,6 +205,12 @@ class _Elaborator:
         # connections of frame connectors (no energy domain: read by the multibody stage)
         self.multibody_parts: list[tuple[str, str]] = []
         self.frame_connections: list[Connection] = []
+        # events (ir.events) and user functions (ir.functions)
+        self.when_clauses: list[WhenClause] = []
+        self.assertions: list[Assertion] = []
+        self.functions: dict[str, ff.FlatFunction] = {}
+        self.functions_pending: set[str] = set()  # being elaborated (recursion check)
+        self.signatures: dict[str, _Signature] = {}
 
     # ------------------------------------------------------------ driver
 
@@ -218,8 +231,9 @@ class _Elaborator:
         self._instantiate_all(top)
         self._equations_of(top)
         self._check_signals()
+        self._mark_when_assigned()
         for name, var in self.variables.items():
-            if var.variability != "continuous":
+            if var.variability in _PARAMETRIC:
                 self.param_value(name, var.span)  # every parameter's value at compile time
         experiment = self._experiment(cls)
         return FlatModel(name=cls.qualified, variables=self.variables, equations=self.equations,
@@ -227,7 +241,22 @@ class _Elaborator:
                          edges=self.edges, connections=self.connections,
                          components=self.components, experiment=experiment, span=cls.ast.span,
                          replaceables=self.choices, multibody_parts=self.multibody_parts,
-                         frame_connections=self.frame_connections)
+                         frame_connections=self.frame_connections,
+                         when_clauses=self.when_clauses, assertions=self.assertions,
+                         functions=self.functions)
+
+    def _mark_when_assigned(self) -> None:
+        """A variable assigned in a when-clause changes only at events: discrete."""
+        for clause in self.when_clauses:
+            for branch in clause.branches:
+                for action in branch.actions:
+                    if action.kind != "assign":
+                        continue
+                    var = self.variables[action.target]
+                    if var.variability == "continuous":
+                        var.variability = "discrete"
+                        if var.start is None:
+                            var.start = fx.ZERO
 
     # ------------------------------------------------------------ classes
 
@@ -247,6 +276,8 @@ class _Elaborator:
                 b = self._expand_checked(base, sh.base.span)
                 exp.components, exp.equations = list(b.components), list(b.equations)
                 exp.initial_equations, exp.branches = list(b.initial_equations), list(b.branches)
+                exp.algorithms = list(b.algorithms)
+                exp.initial_algorithms = list(b.initial_algorithms)
                 exp.extends_mods, exp.builtin = list(b.extends_mods), b.builtin
                 exp.short_mods, exp.short_prefixes = list(b.short_mods), b.short_prefixes
                 exp.dims = list(b.dims)
@@ -270,6 +301,8 @@ class _Elaborator:
                 exp.equations += b.equations
                 exp.initial_equations += b.initial_equations
                 exp.branches += b.branches
+                exp.algorithms += b.algorithms
+                exp.initial_algorithms += b.initial_algorithms
                 exp.extends_mods += b.extends_mods
                 if ext.modification is not None:
                     exp.extends_mods.append((ext.modification, cls))
@@ -283,6 +316,8 @@ class _Elaborator:
             exp.equations += [(e, cls) for e in defn.equations]
             exp.initial_equations += [(e, cls) for e in defn.initial_equations]
             exp.branches += [(b, cls) for b in defn.branches]
+            exp.algorithms += [(a, cls) for a in defn.algorithms]
+            exp.initial_algorithms += [(a, cls) for a in defn.initial_algorithms]
         self.expanded[key] = exp
         return exp
 
@@ -504,9 +539,14 @@ class _Elaborator:
         kind = inst.builtin or "Real"
         if kind == "String":
             return  # strings only appear in annotations and messages
+        if variability in _PARAMETRIC:
+            var_kind = variability
+        elif variability == "discrete" or kind in ("Integer", "Boolean"):
+            var_kind = "discrete"  # changes only at events
+        else:
+            var_kind = "continuous"
         var = FlatVariable(
-            name=inst.path,
-            variability=variability if variability in ("parameter", "constant") else "continuous",
+            name=inst.path, variability=var_kind,
             causality=causality or "local", type=kind, span=decl.span,
             description=decl.description)
         if attrs.has_binding:
@@ -533,7 +573,9 @@ class _Elaborator:
                 raise MdlcError(f"constant '{inst.path}' has no value", decl.span)
             else:
                 var.binding = fx.ZERO  # Modelica's default start value
-        if var.variability == "continuous" and var.binding is not None:
+        if var.variability == "discrete" and var.start is None:
+            var.start = fx.ZERO  # Modelica's default start: 0, false
+        if var.variability in ("continuous", "discrete") and var.binding is not None:
             # `Real y = expr;` is an equation of the component that declares y
             owner = inst.path.rsplit(".", 1)[0] if "." in inst.path else ""
             self.binding_equations.setdefault(owner, []).append(
@@ -596,7 +638,7 @@ class _Elaborator:
         if name in self.values:
             return self.values[name]
         var = self.variables[name]
-        if var.variability == "continuous":
+        if var.variability not in _PARAMETRIC:
             raise MdlcError(f"'{name}' is not a parameter, but its value is needed when the "
                             f"model is compiled", span)
         if var.binding is None:
@@ -623,9 +665,70 @@ class _Elaborator:
             raise MdlcError("this value must be known when the model is compiled, but it "
                             "depends on time", span)
         try:
-            return fx.evaluate(e, lookup)
-        except (ZeroDivisionError, ValueError, OverflowError) as err:
+            return fx.evaluate(e, lookup, 0.0, lambda f, a: self._run_function(f, a, span))
+        except (ZeroDivisionError, ValueError, OverflowError, TypeError) as err:
             raise MdlcError(f"cannot evaluate {fx.to_text(e)}: {err}", span) from None
+
+    def _run_function(self, name: str, args: list[float], span: Span | None) -> float:
+        """A user function's first output, computed when the model is compiled."""
+        fn = self.functions.get(name)
+        if fn is None or name in fx.EVENT_OPERATORS:
+            raise MdlcError(f"{name}() cannot be evaluated when the model is compiled", span)
+        if fn.external is not None:
+            raise MdlcError(f"external function '{name}' cannot be evaluated when the model is "
+                            "compiled (a parameter's value)", span)
+        env: dict[str, float] = {p.name: a for p, a in zip(fn.inputs, args)}
+        for p in fn.outputs + fn.protected:
+            env[p.name] = 0.0
+        call = lambda f, a: self._run_function(f, a, span)  # noqa: E731
+
+        def value(e: fx.Expr) -> float:
+            return fx.evaluate(e, lambda v: env[v.name], 0.0, call)
+        budget = [1_000_000]  # statements, against endless while-loops
+
+        def run(body) -> None:
+            for st in body:
+                budget[0] -= 1
+                if budget[0] < 0:
+                    raise MdlcError(f"function '{name}' did not finish (an endless loop?)", span)
+                if isinstance(st, ff.Assign):
+                    env[st.target] = value(st.value)
+                elif isinstance(st, ff.IfStatement):
+                    for cond, sub in st.branches:
+                        if value(cond):
+                            run(sub)
+                            break
+                    else:
+                        run(st.else_body)
+                elif isinstance(st, ff.ForStatement):
+                    start, step, stop = value(st.start), value(st.step), value(st.stop)
+                    if step == 0:
+                        raise MdlcError("range step is zero", st.span)
+                    n = int(math.floor((stop - start) / step + 1e-9)) + 1
+                    try:
+                        for k in range(max(n, 0)):
+                            env[st.index] = start + k * step
+                            run(st.body)
+                    except _BreakLoop:
+                        pass
+                elif isinstance(st, ff.WhileStatement):
+                    try:
+                        while value(st.condition):
+                            run(st.body)
+                    except _BreakLoop:
+                        pass
+                elif isinstance(st, ff.Break):
+                    raise _BreakLoop()
+                elif isinstance(st, ff.Return):
+                    raise _ReturnFromFunction()
+                elif isinstance(st, ff.CallStatement):
+                    if st.func == "terminate" or not value(st.args[0]):
+                        raise MdlcError(f"in function '{name}': {st.message}", st.span)
+        try:
+            run(fn.body)
+        except _ReturnFromFunction:
+            pass
+        return env[fn.outputs[0].name]
 
     def _mark_structural(self, e: fx.Expr) -> None:
         for v in fx.variables(e):
@@ -746,8 +849,10 @@ class _Elaborator:
         if name == "der":
             self._nargs(node, 1)
             return _map1(_der, f(args[0]))
-        if name in ("noEvent", "smooth", "homotopy"):
+        if name in ("smooth", "homotopy"):
             return f(args[-1] if name == "smooth" else args[0])
+        if name in _EVENT_CALLS:
+            return self._event_call(node, ctx)
         if name == "size":
             arr = f(args[0])
             dims = _shape(arr)
@@ -779,7 +884,11 @@ class _Elaborator:
             dims = [self._structural_int(d, ctx) for d in dims_args]
             return _filled(value, dims)
         if name in ("integer", "Integer"):
+            self._nargs(node, 1)
             return _map1(lambda e: fx.Call("floor", (e,)), f(args[0]))
+        if name in ("div", "mod", "rem"):
+            self._nargs(node, 2)
+            return _map2(_INTEGER_DIVISION[name], f(args[0]), f(args[1]), node.span)
         if name == "abs" and len(args) == 1:
             return _map1(lambda e: fx.Call("abs", (e,)), f(args[0]))
         if name in fx.FUNCTIONS:
@@ -788,7 +897,39 @@ class _Elaborator:
             if len(vals) == 1:
                 return _map1(lambda e: fx.Call(name, (e,)), vals[0])
             return _map2(lambda x, y: fx.Call(name, (x, y)), vals[0], vals[1], node.span)
+        cls = self.lib.find(name, ctx.lexical)
+        if cls is not None and cls.ast.kind == "function":
+            return self._user_call(cls, node, ctx)
         raise MdlcError(f"unknown function '{name}'", node.func.span)
+
+    def _event_call(self, node: ast.Call, ctx: Ctx) -> Value:
+        """pre, edge, change, sample, initial, terminal, noEvent (MLS §3.7.3)."""
+        name = node.func.dotted
+        args = node.args
+        if name in ("initial", "terminal"):
+            self._nargs(node, 0)
+            return fx.Call(name, ())
+        if name == "sample":
+            self._nargs(node, 2)
+            start, interval = (self._scalar(self.flatten(a, ctx), a.span) for a in args)
+            return fx.Call("sample", (start, interval))
+        self._nargs(node, 1)
+        val = self.flatten(args[0], ctx)
+        if name == "noEvent":
+            return _map1(lambda e: fx.Call("noEvent", (e,)), val)
+
+        def pre(e: fx.Expr) -> fx.Expr:
+            if not isinstance(e, fx.Var) or e.der:
+                raise MdlcError(f"{name}() needs a variable as its argument", args[0].span)
+            var = self.variables.get(e.name)
+            if var is not None and var.variability in _PARAMETRIC:
+                return e  # a parameter never changes: pre(p) = p
+            return fx.Call("pre", (e,))
+        if name == "pre":
+            return _map1(pre, val)
+        if name == "edge":
+            return _map1(lambda e: fx.Logic("and", e, fx.Not(pre(e))), val)
+        return _map1(lambda e: fx.Compare("<>", e, pre(e)), val)  # change
 
     def _nargs(self, node: ast.Call, n: int) -> None:
         if len(node.args) != n or node.named_args:
@@ -808,7 +949,18 @@ class _Elaborator:
             if first.subscripts:
                 raise MdlcError(f"for-index '{first.ident}' cannot be subscripted", ref.span)
             return fx.Num(ctx.loop[first.ident])
+        if ctx.locals is not None and first.ident in ctx.locals:
+            if len(ref.parts) != 1:
+                raise MdlcError(f"'{first.ident}' is a variable of the function, it has no "
+                                "elements", ref.span)
+            value = ctx.locals[first.ident]
+            if first.subscripts:
+                value = self._subscript(value, first.subscripts, ctx, ref)
+            return value
         if first.ident == "time" and len(ref.parts) == 1:
+            if ctx.locals is not None:
+                raise MdlcError("'time' cannot be used in a function; pass it as an input",
+                                ref.span)
             return fx.TIME
         node = self.resolve(ref, ctx)
         if node is not _NOT_AN_INSTANCE:
@@ -926,6 +1078,11 @@ class _Elaborator:
             for eq, scope in exp.initial_equations:
                 self._equation(eq, Ctx(node, scope), node.path, self.initial_equations,
                                "initial")
+            for alg, scope in exp.algorithms:
+                self._algorithm(alg, Ctx(node, scope), node.path, self.equations, kind)
+            for alg, _ in exp.initial_algorithms:
+                raise MdlcError("initial algorithm sections are not supported; write initial "
+                                "equations instead", alg.span)
             if exp.branches:
                 self._branches(node, exp, self.equations[start:])
             stack.extend(reversed([node.children[c.name] for c, _ in exp.components
@@ -947,10 +1104,18 @@ class _Elaborator:
         elif isinstance(eq, ast.CallEquation):
             name = eq.call.func.dotted
             if name == "assert":
-                return  # checked at run time in a later version; accepted here
-            raise MdlcError(f"'{name}(...)' is not supported in equations yet", eq.span)
+                cond, message, level = self._assert_args(eq.call, ctx)
+                self.assertions.append(Assertion(cond, message, level, origin, eq.span))
+                return
+            if name in ("reinit", "terminate"):
+                raise MdlcError(f"{name}() may only be used inside a when-clause", eq.span)
+            raise MdlcError(f"'{name}(...)' is not supported as an equation", eq.span)
         elif isinstance(eq, ast.WhenEquation):
-            raise MdlcError("when-equations are not supported yet", eq.span)
+            if kind == "initial":
+                raise MdlcError("a when-clause cannot be an initial equation; use "
+                                "`when initial() then` in an equation section", eq.span)
+            self.when_clauses.append(self._when_clause(eq.branches, ctx, origin, eq.span,
+                                                       "when-equation"))
         else:
             raise MdlcError("unsupported equation", getattr(eq, "span", None))
 
@@ -967,10 +1132,7 @@ class _Elaborator:
     def _if_equation(self, eq: ast.IfEquation, ctx: Ctx, origin: str,
                      out: list[FlatEquation], kind: str) -> None:
         conds = [self._scalar(self.flatten(c, ctx), c.span) for c, _ in eq.branches]
-        if all(not fx.depends_on_time(c) and all(
-                self.variables.get(v.name) is not None and
-                self.variables[v.name].variability != "continuous" for v in fx.variables(c))
-               for c in conds):
+        if all(_is_parametric(c, self.variables) for c in conds):
             for (c_ast, body), c in zip(eq.branches, conds):
                 if self._structural_value(c, c_ast.span):
                     for e in body:
@@ -981,10 +1143,24 @@ class _Elaborator:
             return
         # conditions that change during simulation: equal equation counts per branch
         bodies = []
-        for body in [b for _, b in eq.branches] + [eq.else_body]:
+        not_before: fx.Expr | None = None  # none of the earlier conditions holds
+        for k, body in enumerate([b for _, b in eq.branches] + [eq.else_body]):
             part: list[FlatEquation] = []
+            n_when, n_assert = len(self.when_clauses), len(self.assertions)
             for e in body:
                 self._equation(e, ctx, origin, part, kind)
+            if len(self.when_clauses) != n_when:
+                raise MdlcError("a when-clause cannot be inside an if-equation whose condition "
+                                "changes during simulation", self.when_clauses[n_when].span)
+            here = conds[k] if k < len(conds) else None
+            guard = _and(not_before, here)
+            if guard is not None:  # the assertion holds only where its branch is active
+                for j in range(n_assert, len(self.assertions)):
+                    a = self.assertions[j]
+                    self.assertions[j] = Assertion(fx.Logic("or", fx.Not(guard), a.condition),
+                                                   a.message, a.level, a.origin, a.span)
+            if here is not None:
+                not_before = _and(not_before, fx.Not(here))
             bodies.append(part)
         counts = {len(b) for b in bodies}
         if len(counts) != 1:
@@ -997,6 +1173,576 @@ class _Elaborator:
             for c, body in reversed(list(zip(conds, bodies[:-1]))):
                 residual = fx.If(c, fx.sub(body[k].lhs, body[k].rhs), residual)
             out.append(FlatEquation(fx.ZERO, residual, origin, eq.span, kind))
+
+    # ------------------------------------------------------------ user functions
+
+    def _user_call(self, cls: ClassNode, node: ast.Call, ctx: Ctx) -> Value:
+        """f(args) of a `function` class -> Call('<qualified name>', inputs in order);
+        a function with several outputs gives its first one in an expression."""
+        sig = self._function(cls, node.func.span)
+        fn = self.functions[cls.qualified]
+        groups = sig.inputs
+        if len(node.args) > len(groups):
+            raise MdlcError(f"function '{cls.qualified}' takes {len(groups)} input(s), got "
+                            f"{len(node.args)} arguments", node.span)
+        given: dict[str, ast.Expr] = {g.name: a for g, a in zip(groups, node.args)}
+        known = {g.name for g in groups}
+        for key, value in node.named_args:
+            if key not in known:
+                raise MdlcError(f"function '{cls.qualified}' has no input '{key}'", value.span,
+                                notes=_did_you_mean(key, known))
+            if key in given:
+                raise MdlcError(f"input '{key}' of '{cls.qualified}' is given twice",
+                                value.span)
+            given[key] = value
+        values: dict[str, fx.Expr] = {}
+        defaulted: list[ff.Param] = []
+        params = iter(fn.inputs)
+        for g in groups:
+            members = [next(params) for _ in g.elements]
+            if g.name in given:
+                arg = given[g.name]
+                val = self.flatten(arg, ctx)
+                items = _flat_list(val)
+                if (isinstance(val, list) != bool(g.dims)) or len(items) != len(members):
+                    raise MdlcError(f"input '{g.name}' of '{cls.qualified}' needs "
+                                    f"{_describe_dims(g.dims)}", arg.span)
+                for p, e in zip(members, items):
+                    values[p.name] = e
+                continue
+            for p in members:
+                if p.default is None:
+                    raise MdlcError(f"the call of '{cls.qualified}' gives no value for input "
+                                    f"'{g.name}' (it has no default)", node.span)
+                defaulted.append(p)
+        # a default may use any other input: fill them in dependency order
+        while defaulted:
+            ready = [p for p in defaulted if all(v.name in values or v.name not in
+                                                 {q.name for q in defaulted}
+                                                 for v in fx.variables(p.default))]
+            if not ready:
+                raise MdlcError(f"the defaults of inputs {', '.join(p.name for p in defaulted)} "
+                                f"of '{cls.qualified}' depend on each other", node.span)
+            for p in ready:
+                values[p.name] = fx.substitute(p.default, lambda v: values.get(v.name))
+                defaulted.remove(p)
+        if not fn.outputs:
+            raise MdlcError(f"function '{cls.qualified}' has no output, so it has no value",
+                            node.span)
+        if sig.outputs[0].dims:
+            raise MdlcError(f"function '{cls.qualified}' returns an array; array outputs are "
+                            "not supported", node.span)
+        return fx.Call(cls.qualified, tuple(values[p.name] for p in fn.inputs))
+
+    def _function(self, cls: ClassNode, span: Span) -> "_Signature":
+        q = cls.qualified
+        if q in self.signatures:
+            return self.signatures[q]
+        if q in self.functions_pending:
+            raise MdlcError(f"function '{q}' calls itself; recursive functions are not "
+                            "supported", span)
+        self.functions_pending.add(q)
+        try:
+            sig, fn = self._build_function(cls)
+        finally:
+            self.functions_pending.discard(q)
+        self.signatures[q] = sig
+        self.functions[q] = fn
+        return sig
+
+    def _build_function(self, cls: ClassNode) -> tuple["_Signature", ff.FlatFunction]:
+        exp = self.expand(cls)
+        local: dict[str, Value] = {}
+        fctx = Ctx(None, cls, locals=local)
+        groups: dict[str, list[_Group]] = {"input": [], "output": [], "protected": []}
+        decls = []
+        for decl, scope in exp.components:
+            tname = decl.type_name.dotted
+            builtin = tname if tname in BUILTIN_TYPES else \
+                self._expand_checked(self.lib.lookup(tname, scope, decl.type_name.span),
+                                     decl.type_name.span).builtin
+            if builtin not in ("Real", "Integer", "Boolean"):
+                raise MdlcError(f"'{decl.name}': the variables of a function must be Real, "
+                                "Integer or Boolean (or arrays of them)", decl.span)
+            if any(isinstance(d, ast.Colon) for d in decl.dims):
+                raise MdlcError(f"'{decl.name}': arrays of unknown size (':') are not "
+                                "supported in functions", decl.span)
+            dims = [self._structural_int(d, Ctx(None, scope)) for d in decl.dims]
+            names = _element_names(decl.name, dims)
+            local[decl.name] = _nest([fx.Var(n) for n in names], dims) if dims else \
+                fx.Var(decl.name)
+            role = "protected" if decl.protected or decl.causality is None else \
+                decl.causality
+            if decl.protected and decl.causality is not None:
+                raise MdlcError(f"'{decl.name}': a protected variable cannot be an "
+                                f"{decl.causality}", decl.span)
+            groups[role].append(_Group(decl.name, tuple(dims), tuple(names), decl.span))
+            decls.append((decl, builtin, role, names))
+        params: dict[str, list[ff.Param]] = {"input": [], "output": [], "protected": []}
+        prologue: list[ff.Statement] = []  # bindings of outputs and protected variables
+        for decl, builtin, role, names in decls:
+            binding = decl.modification.binding if decl.modification is not None else None
+            values: list[fx.Expr | None] = [None] * len(names)
+            if binding is not None:
+                val = self.flatten(binding, fctx)
+                items = _flat_list(val)
+                if len(items) != len(names):
+                    raise MdlcError(f"the value of '{decl.name}' has {len(items)} element(s), "
+                                    f"the variable {len(names)}", binding.span)
+                values = list(items)
+            for n, v in zip(names, values):
+                if role == "input":
+                    params[role].append(ff.Param(n, builtin, v, decl.span))
+                else:
+                    params[role].append(ff.Param(n, builtin, None, decl.span))
+                    if v is not None:
+                        prologue.append(ff.Assign(n, v, binding.span if binding else decl.span))
+        writable = {n for g in groups["output"] + groups["protected"] for n in g.elements}
+        inputs = {n for g in groups["input"] for n in g.elements}
+        fs = _FunctionScope(cls.qualified, writable, inputs)
+        body: list[ff.Statement] = list(prologue)
+        for alg, scope in exp.algorithms:
+            body += self._fstatements(alg.statements, Ctx(None, scope, locals=local), fs)
+        external = None
+        ext = next((d.external for d in cls.defs if d.external is not None), None)
+        if ext is not None:
+            if exp.algorithms:
+                raise MdlcError(f"function '{cls.qualified}' has both an algorithm section and "
+                                "an external declaration", ext.span)
+            external = self._external(cls, ext, groups, fctx)
+        else:
+            assigned = set(fs.assigned) | {p.target for p in prologue
+                                           if isinstance(p, ff.Assign)}
+            for g in groups["output"]:
+                if not set(g.elements) <= assigned:
+                    raise MdlcError(f"output '{g.name}' of function '{cls.qualified}' is never "
+                                    "assigned", g.span)
+        fn = ff.FlatFunction(cls.qualified, tuple(params["input"]), tuple(params["output"]),
+                             tuple(params["protected"]), tuple(body), external, cls.ast.span)
+        return _Signature(tuple(groups["input"]), tuple(groups["output"])), fn
+
+    def _fstatements(self, items, ctx: Ctx, fs: "_FunctionScope") -> list[ff.Statement]:
+        out: list[ff.Statement] = []
+        for st in items:
+            out += self._fstatement(st, ctx, fs)
+        return out
+
+    def _fstatement(self, st, ctx: Ctx, fs: "_FunctionScope") -> list[ff.Statement]:
+        f = lambda n: self.flatten(n, ctx)  # noqa: E731
+        if isinstance(st, ast.AssignStatement):
+            out: list[ff.Statement] = []
+            for t, v in _pairs(f(st.target), f(st.value), st.span):
+                if not isinstance(t, fx.Var) or t.der:
+                    raise MdlcError("the left side of ':=' must be a variable", st.target.span)
+                if t.name in fs.inputs:
+                    raise MdlcError(f"'{t.name}' is an input of function '{fs.name}' and "
+                                    "cannot be assigned", st.target.span)
+                if t.name not in fs.writable:
+                    raise MdlcError(f"'{t.name}' is not an output or protected variable of "
+                                    f"function '{fs.name}'", st.target.span)
+                fs.assigned.add(t.name)
+                out.append(ff.Assign(t.name, v, st.span))
+            return out
+        if isinstance(st, ast.IfStatement):
+            branches = tuple((self._scalar(f(c), c.span), tuple(self._fstatements(b, ctx, fs)))
+                             for c, b in st.branches)
+            return [ff.IfStatement(branches, tuple(self._fstatements(st.else_body, ctx, fs)),
+                                   st.span)]
+        if isinstance(st, ast.ForStatement):
+            return self._ffor(st, 0, ctx, fs)
+        if isinstance(st, ast.WhileStatement):
+            return [ff.WhileStatement(self._scalar(f(st.condition), st.condition.span),
+                                      tuple(self._fstatements(st.body, ctx, fs)), st.span)]
+        if isinstance(st, ast.BreakStatement):
+            return [ff.Break(st.span)]
+        if isinstance(st, ast.ReturnStatement):
+            return [ff.Return(st.span)]
+        if isinstance(st, ast.CallStatement):
+            name = st.call.func.dotted
+            if name == "assert":
+                cond, message, level = self._assert_args(st.call, ctx)
+                return [ff.CallStatement("assert", (cond,), message, st.span)]
+            if name == "terminate":
+                if len(st.call.args) != 1:
+                    raise MdlcError("terminate() takes 1 argument", st.span)
+                return [ff.CallStatement("terminate", (), self._message(st.call.args[0]),
+                                         st.span)]
+            raise MdlcError(f"'{name}(...)' cannot be used as a statement in a function",
+                            st.span)
+        if isinstance(st, ast.WhenStatement):
+            raise MdlcError("a when-statement cannot be used in a function", st.span)
+        if isinstance(st, ast.TupleAssignStatement):
+            raise MdlcError("`(a, b) := f(x)` is not supported yet; call the function once per "
+                            "output", st.span)
+        raise MdlcError("this statement is not supported in a function",
+                        getattr(st, "span", None))
+
+    def _ffor(self, st: ast.ForStatement, k: int, ctx: Ctx,
+              fs: "_FunctionScope") -> list[ff.Statement]:
+        """A for-loop over a range known at compile time (and without break) is
+        unrolled, so `a[i]` names array elements; others stay loops."""
+        if k == len(st.indices):
+            return self._fstatements(st.body, ctx, fs)
+        it = st.indices[k]
+        rng = it.range
+        if not isinstance(rng, ast.Range):
+            raise MdlcError(f"for-index '{it.name}' needs a range 'start:stop' in a function",
+                            it.span)
+        parts = [self._scalar(self.flatten(x, ctx), x.span)
+                 for x in (rng.start, rng.step or ast.Number(1, True, rng.span), rng.stop)]
+        if all(_is_parametric(p, self.variables) for p in parts) and \
+                not _has_break(st.body):
+            out: list[ff.Statement] = []
+            for value in self._range(rng, ctx):
+                out += self._ffor(st, k + 1, ctx.with_loop(it.name, value), fs)
+            return out
+        inner = Ctx(ctx.inst, ctx.lexical, dict(ctx.loop),
+                    {**(ctx.locals or {}), it.name: fx.Var(it.name)})
+        body = tuple(self._ffor(st, k + 1, inner, fs))
+        return [ff.ForStatement(it.name, parts[0], parts[1], parts[2], body, st.span)]
+
+    def _external(self, cls: ClassNode, ext: ast.ExternalClause, groups, fctx: Ctx) -> ff.External:
+        if ext.language != "C":
+            raise MdlcError(f"external \"{ext.language}\" is not supported; use external \"C\"",
+                            ext.span)
+        for g in groups["input"] + groups["output"]:
+            if g.dims:
+                raise MdlcError(f"'{g.name}': external functions take scalar inputs and "
+                                "outputs only", g.span)
+        if ext.function is None:  # the default: y = name(inputs...)
+            if len(groups["output"]) > 1:
+                raise MdlcError("an external function with several outputs needs an explicit "
+                                "call `external \"C\" f(u, y1, y2)`", ext.span)
+            c_name = cls.name
+            args = tuple(g.name for g in groups["input"])
+            output = groups["output"][0].name if groups["output"] else ""
+        else:
+            if len(ext.function.parts) != 1 or ext.function.parts[0].subscripts:
+                raise MdlcError("the external function must be a C name", ext.function.span)
+            c_name = ext.function.dotted
+            names = {g.name for g in groups["input"] + groups["output"]}
+            arg_names = []
+            for a in ext.args:
+                if not isinstance(a, ast.NameRef) or a.dotted not in names:
+                    raise MdlcError("an argument of an external function must be an input or "
+                                    "output of the function", a.span)
+                arg_names.append(a.dotted)
+            args = tuple(arg_names)
+            output = ""
+            if ext.output is not None:
+                if ext.output.dotted not in {g.name for g in groups["output"]}:
+                    raise MdlcError(f"'{ext.output.dotted}' is not an output of function "
+                                    f"'{cls.qualified}'", ext.output.span)
+                output = ext.output.dotted
+        ann = _annotation_values(ext.annotation)
+        base = cls.ast.span.file
+
+        def strings(key: str) -> tuple[tuple[str, Span], ...]:
+            if key not in ann:
+                return ()
+            node = ann[key]
+            items = node.elements if isinstance(node, ast.ArrayLit) else (node,)
+            for x in items:
+                if not isinstance(x, ast.StringLit):
+                    raise MdlcError(f"annotation {key} must be a string (or an array of "
+                                    "strings)", x.span)
+            return tuple((x.value, x.span) for x in items)  # type: ignore[union-attr]
+        include = "\n".join(v for v, _ in strings("Include"))
+        return ff.External(
+            c_name, args, output, include=include,
+            include_directories=tuple(self._resource_dir(v, sp, base)
+                                      for v, sp in strings("IncludeDirectory")),
+            libraries=tuple(v for v, _ in strings("Library")),
+            library_directories=tuple(self._resource_dir(v, sp, base)
+                                      for v, sp in strings("LibraryDirectory")),
+            span=ext.span)
+
+    def _resource_dir(self, text: str, span: Span, base_file: str) -> str:
+        """A directory of an annotation: `modelica://Pkg.Sub/path` is relative to
+        the directory that holds class Pkg.Sub; another path to the .mdl file's."""
+        from pathlib import Path
+        if text.startswith("modelica://"):
+            rest = text[len("modelica://"):]
+            cls_name, _, sub = rest.partition("/")
+            node = self.lib.find(cls_name, self.lib.root)
+            if node is None:
+                raise MdlcError(f"unknown class '{cls_name}' in the URI '{text}'", span)
+            root = Path(node.ast.span.file).resolve().parent
+            return str((root / sub).resolve())
+        if "://" in text:
+            raise MdlcError(f"unsupported URI '{text}' (use modelica:// or a path)", span)
+        path = Path(text)
+        if not path.is_absolute():
+            path = Path(base_file).resolve().parent / path
+        return str(path.resolve())
+
+    # ------------------------------------------------------------ when-clauses and algorithms
+
+    def _when_clause(self, branches, ctx: Ctx, origin: str, span: Span,
+                     mode: str) -> WhenClause:
+        """when/elsewhen (equations, or statements with mode 'when-statement')."""
+        out = []
+        for cond_ast, body in branches:
+            cond = self.flatten(cond_ast, ctx)
+            items = _flat_list(cond)  # a vector condition: any element (as an 'or')
+            c = items[0]
+            for e in items[1:]:
+                c = fx.Logic("or", c, e)
+            run = _Run(mode, origin, _RunOut())
+            self._run_body(body, ctx, run)
+            out.append(WhenBranch(c, self._when_actions(run, span), cond_ast.span))
+        return WhenClause(tuple(out), origin, span)
+
+    def _when_actions(self, run: "_Run", span: Span) -> tuple[WhenAction, ...]:
+        env = run.env
+        if run.mode == "when-equation":
+            env = _resolve_equations(env, run.out.spans, span)
+        actions = []
+        for item in run.out.order:
+            if isinstance(item, str):
+                actions.append(WhenAction("assign", item, env[item], span=run.out.spans[item]))
+            else:
+                actions.append(item)
+        return tuple(actions)
+
+    def _algorithm(self, alg: ast.Algorithm, ctx: Ctx, origin: str,
+                   out: list[FlatEquation], kind: str) -> None:
+        """Symbolic execution: one equation `v = value` per variable the algorithm
+        assigns (outside its when-statements). A variable read before the
+        algorithm assigns it has its start value (continuous) or pre value
+        (discrete), as at the start of every algorithm run (MLS §11.1.2)."""
+        n_when = len(self.when_clauses)
+        run = _Run("algorithm", origin, _RunOut())
+        self._run_body(alg.statements, ctx, run)
+        assigned = set(run.env)
+        for clause in self.when_clauses[n_when:]:
+            for branch in clause.branches:
+                for action in branch.actions:
+                    if action.kind == "assign" and action.target in assigned:
+                        raise MdlcError(f"'{action.target}' is assigned both inside and outside "
+                                        "a when-statement of this algorithm", action.span,
+                                        notes=(f"also at {run.out.spans[action.target]}",))
+
+        def initial(e: fx.Expr) -> fx.Expr:
+            name = e.name  # type: ignore[union-attr]
+            if name not in assigned:
+                return e
+            var = self.variables[name]
+            if var.variability == "discrete":
+                return fx.Call("pre", (e,))
+            return var.start if var.start is not None else fx.ZERO
+        for name in run.out.order:
+            if isinstance(name, str):
+                value = _replace_unassigned(run.env[name], initial)
+                out.append(FlatEquation(fx.Var(name), value, origin, run.out.spans[name], kind))
+        for a in run.out.assertions:
+            self.assertions.append(Assertion(_replace_unassigned(a.condition, initial),
+                                             a.message, a.level, a.origin, a.span))
+
+    def _run_body(self, items, ctx: Ctx, run: "_Run") -> None:
+        for item in items:
+            self._run_item(item, ctx, run)
+
+    def _run_item(self, item, ctx: Ctx, run: "_Run") -> None:
+        if isinstance(item, ast.SimpleEquation):
+            self._run_assign(item.lhs, item.rhs, ctx, run, item.span)
+        elif isinstance(item, ast.AssignStatement):
+            self._run_assign(item.target, item.value, ctx, run, item.span)
+        elif isinstance(item, (ast.CallEquation, ast.CallStatement)):
+            self._run_call(item.call, ctx, run, item.span)
+        elif isinstance(item, (ast.ForEquation, ast.ForStatement)):
+            self._run_for(item, 0, ctx, run)
+        elif isinstance(item, (ast.IfEquation, ast.IfStatement)):
+            self._run_if(item, ctx, run)
+        elif isinstance(item, (ast.WhenEquation, ast.WhenStatement)):
+            if run.mode != "algorithm":
+                raise MdlcError("a when-clause cannot be nested inside another when-clause",
+                                item.span)
+            if run.guard is not None or run.in_loop:
+                raise MdlcError("a when-statement cannot be inside an if- or for-statement "
+                                "here; write it at the top level of the algorithm", item.span)
+            self.when_clauses.append(self._when_clause(item.branches, ctx, run.origin,
+                                                       item.span, "when-statement"))
+        elif isinstance(item, ast.WhileStatement):
+            raise MdlcError("while-loops are only supported in functions, not in the "
+                            "algorithm sections of models", item.span)
+        elif isinstance(item, (ast.BreakStatement, ast.ReturnStatement)):
+            word = "break" if isinstance(item, ast.BreakStatement) else "return"
+            raise MdlcError(f"'{word}' is only supported in functions", item.span)
+        elif isinstance(item, ast.TupleAssignStatement):
+            raise MdlcError("assigning several outputs of a function `(a, b) := f(x)` is "
+                            "only supported in functions", item.span)
+        elif isinstance(item, ast.ConnectEquation):
+            raise MdlcError("connect() cannot be used inside a when-clause", item.span)
+        else:
+            raise MdlcError("this is not supported here", getattr(item, "span", None))
+
+    def _read(self, e: fx.Expr, run: "_Run") -> fx.Expr:
+        """e with the values assigned so far (statements: sequential execution)."""
+        if run.mode == "when-equation":
+            return e  # equations: resolved together at the end of the branch
+        env = run.env
+        marker = run.mode == "algorithm"
+
+        variables = self.variables
+
+        def value(v: fx.Var) -> fx.Expr | None:
+            if v.der:
+                return None
+            if v.name in env:
+                return env[v.name]
+            var = variables.get(v.name)
+            if not marker or var is None or var.variability in _PARAMETRIC:
+                return None  # parameters, loop indices: never assigned here
+            return fx.Call(_UNASSIGNED, (v,))
+        return _substitute_reads(e, value)
+
+    def _current(self, name: str, run: "_Run") -> fx.Expr:
+        if name in run.env:
+            return run.env[name]
+        v = fx.Var(name)
+        return fx.Call(_UNASSIGNED, (v,)) if run.mode == "algorithm" else v
+
+    def _run_assign(self, lhs: ast.Expr, rhs: ast.Expr, ctx: Ctx, run: "_Run",
+                    span: Span) -> None:
+        target = self.flatten(lhs, ctx)
+        value = self.flatten(rhs, ctx)
+        for t, v in _pairs(target, value, span):
+            if not isinstance(t, fx.Var) or t.der or t.name not in self.variables:
+                where = "a when-clause" if run.mode.startswith("when") else "an algorithm"
+                raise MdlcError(f"the left side of an assignment in {where} must be a "
+                                f"variable", lhs.span)
+            if self.variables[t.name].variability in _PARAMETRIC:
+                raise MdlcError(f"'{t.name}' is a {self.variables[t.name].variability} and "
+                                f"cannot be assigned", lhs.span)
+            if t.name in run.env and run.mode == "when-equation" and run.guard is None:
+                raise MdlcError(f"'{t.name}' is assigned twice in this when-clause",
+                                span, notes=(f"first at {run.out.spans[t.name]}",))
+            if t.name not in run.out.spans:
+                run.out.order.append(t.name)
+                run.out.spans[t.name] = span
+            run.env[t.name] = self._read(v, run)
+
+    def _run_for(self, item, k: int, ctx: Ctx, run: "_Run") -> None:
+        if k == len(item.indices):
+            outer = run.in_loop
+            run.in_loop = True
+            self._run_body(item.body, ctx, run)
+            run.in_loop = outer
+            return
+        it = item.indices[k]
+        for value in self._iter_values(it, ctx):
+            self._run_for(item, k + 1, ctx.with_loop(it.name, value), run)
+
+    def _run_if(self, item, ctx: Ctx, run: "_Run") -> None:
+        conds = [self._read(self._scalar(self.flatten(c, ctx), c.span), run)
+                 for c, _ in item.branches]
+        if all(_is_parametric(c, self.variables) for c in conds):
+            for (c_ast, body), c in zip(item.branches, conds):
+                if self._structural_value(c, c_ast.span):
+                    self._run_body(body, ctx, run)
+                    return
+            self._run_body(item.else_body, ctx, run)
+            return
+        before = dict(run.env)
+        envs = []
+        not_before: fx.Expr | None = None  # none of the earlier conditions holds
+        bodies = [b for _, b in item.branches] + [item.else_body]
+        for k, body in enumerate(bodies):
+            here = conds[k] if k < len(conds) else None
+            guard = _and(_and(run.guard, not_before), here)
+            branch = _Run(run.mode, run.origin, run.out, dict(before), guard, run.in_loop)
+            self._run_body(body, ctx, branch)
+            envs.append(branch.env)
+            if here is not None:
+                not_before = _and(not_before, fx.Not(here))
+        for name in [n for n in run.out.order if isinstance(n, str)]:
+            if all(env.get(name) is before.get(name) for env in envs):
+                continue
+            old = self._current(name, _Run(run.mode, run.origin, run.out, before))
+            value = envs[-1].get(name, old)
+            for c, env in reversed(list(zip(conds, envs[:-1]))):
+                value = fx.If(c, env.get(name, old), value)
+            run.env[name] = value
+
+    def _run_call(self, call: ast.Call, ctx: Ctx, run: "_Run", span: Span) -> None:
+        name = call.func.dotted
+        in_when = run.mode.startswith("when")
+        if name == "assert":
+            cond, message, level = self._assert_args(call, ctx)
+            cond = self._read(cond, run)
+            if run.guard is not None:
+                cond = fx.Logic("or", fx.Not(run.guard), cond)
+            if in_when:
+                run.out.order.append(WhenAction("assert", value=cond, message=message,
+                                                level=level, span=span))
+            else:
+                run.out.assertions.append(Assertion(cond, message, level, run.origin, span))
+            return
+        if name in ("reinit", "terminate") and not in_when:
+            raise MdlcError(f"{name}() may only be used inside a when-clause", span)
+        if name == "reinit":
+            if len(call.args) != 2 or call.named_args:
+                raise MdlcError("reinit() takes 2 arguments: reinit(x, value)", span)
+            target = self.flatten(call.args[0], ctx)
+            value = self.flatten(call.args[1], ctx)
+            for t, v in _pairs(target, value, span):
+                if not isinstance(t, fx.Var) or t.der or t.name not in self.variables or \
+                        self.variables[t.name].variability != "continuous":
+                    raise MdlcError("the first argument of reinit() must be a continuous "
+                                    "variable (a state)", call.args[0].span)
+                v = self._read(v, run)
+                if run.guard is not None:
+                    v = fx.If(run.guard, v, t)
+                run.out.order.append(WhenAction("reinit", t.name, v, span=span))
+            return
+        if name == "terminate":
+            if run.guard is not None:
+                raise MdlcError("terminate() inside an if with a changing condition is not "
+                                "supported; use the condition in the when-clause", span)
+            if len(call.args) != 1 or call.named_args:
+                raise MdlcError("terminate() takes 1 argument: terminate(\"message\")", span)
+            run.out.order.append(WhenAction("terminate", message=self._message(call.args[0]),
+                                            span=span))
+            return
+        raise MdlcError(f"'{name}(...)' is not supported as an equation or statement", span)
+
+    def _assert_args(self, call: ast.Call, ctx: Ctx) -> tuple[fx.Expr, str, str]:
+        """assert(condition, message[, level]): level 'error' or 'warning'."""
+        names = ("condition", "message", "level")
+        given: dict[str, ast.Expr] = dict(zip(names, call.args))
+        for key, value in call.named_args:
+            if key not in names or key in given:
+                raise MdlcError(f"assert() has no argument '{key}' (or it is given twice)",
+                                value.span)
+            given[key] = value
+        if len(call.args) > 3 or "condition" not in given or "message" not in given:
+            raise MdlcError("assert() takes 2 or 3 arguments: assert(condition, \"message\""
+                            "[, level])", call.span)
+        items = _flat_list(self.flatten(given["condition"], ctx))
+        cond = items[0]
+        for e in items[1:]:
+            cond = fx.Logic("and", cond, e)
+        level = "error"
+        if "level" in given:
+            lv = given["level"]
+            text = lv.dotted if isinstance(lv, ast.NameRef) else ""
+            if text not in ("AssertionLevel.error", "AssertionLevel.warning"):
+                raise MdlcError("the level of assert() must be AssertionLevel.error or "
+                                "AssertionLevel.warning", lv.span)
+            level = text.split(".")[1]
+        return cond, self._message(given["message"]), level
+
+    def _message(self, node: ast.Expr) -> str:
+        """The text of a message argument: string literals (joined with +) as they
+        are; any other part as its model text (messages are fixed at compile time)."""
+        if isinstance(node, ast.StringLit):
+            return node.value
+        if isinstance(node, ast.Binary) and node.op == "+":
+            return self._message(node.left) + self._message(node.right)
+        from .ir.ast_print import format_expr
+        return format_expr(node)
+
 
     def _connect(self, eq: ast.ConnectEquation, ctx: Ctx, out: list[FlatEquation]) -> None:
         a = self._connector(eq.a, ctx)
@@ -1124,7 +1870,7 @@ class _Elaborator:
             elif sources:
                 fed.update(n for n in members if n != sources[0])
         for name, var in variables.items():
-            if var.causality != "input" or var.variability != "continuous":
+            if var.causality != "input" or var.variability in _PARAMETRIC:
                 continue
             o = owner(name)
             if not o or name in fed or name in given:
@@ -1221,6 +1967,160 @@ def multibody_marker(cls: ClassNode | None) -> str:
                 isinstance(m.binding, ast.StringLit):
             return m.binding.value
     return ""
+
+
+# ============================================================ functions
+
+
+class _BreakLoop(Exception):
+    pass
+
+
+class _ReturnFromFunction(Exception):
+    pass
+
+
+@dataclass(frozen=True)
+class _Group:
+    """One declared input/output of a function: its scalar elements."""
+
+    name: str
+    dims: tuple[int, ...]
+    elements: tuple[str, ...]  # 'a' or 'a[1]', 'a[2]', ...
+    span: Span
+
+
+@dataclass(frozen=True)
+class _Signature:
+    inputs: tuple[_Group, ...]
+    outputs: tuple[_Group, ...]
+
+
+@dataclass
+class _FunctionScope:
+    name: str
+    writable: set[str]  # outputs and protected variables
+    inputs: set[str]
+    assigned: set[str] = field(default_factory=set)
+
+
+def _element_names(name: str, dims: list[int]) -> list[str]:
+    if not dims:
+        return [name]
+    out = [name]
+    for k, n in enumerate(dims):
+        out = [f"{p}[{i}]" if k == 0 else f"{p[:-1]},{i}]" for p in out for i in range(1, n + 1)]
+    return out
+
+
+def _nest(items: list, dims: list[int]) -> Value:
+    if len(dims) <= 1:
+        return list(items)
+    size = len(items) // dims[0]
+    return [_nest(items[k * size:(k + 1) * size], dims[1:]) for k in range(dims[0])]
+
+
+def _describe_dims(dims: tuple[int, ...]) -> str:
+    return "a scalar" if not dims else f"an array of size {'x'.join(map(str, dims))}"
+
+
+def _has_break(items) -> bool:
+    for st in items:
+        if isinstance(st, ast.BreakStatement):
+            return True
+        if isinstance(st, ast.IfStatement) and (
+                any(_has_break(b) for _, b in st.branches) or _has_break(st.else_body)):
+            return True
+    return False
+
+
+def _annotation_values(ann: ast.Annotation | None) -> dict[str, ast.Expr]:
+    out: dict[str, ast.Expr] = {}
+    if ann is not None:
+        for arg in ann.modification.arguments:
+            if arg.modification is not None and arg.modification.binding is not None:
+                out[".".join(arg.name)] = arg.modification.binding
+    return out
+
+
+# ============================================================ symbolic execution
+
+_UNASSIGNED = "$unassigned"  # marks a read of a variable the algorithm has not yet assigned
+
+
+@dataclass
+class _RunOut:
+    """What a when-branch or algorithm produced, shared by its if-branches:
+    assigned variable names and other when-actions, in source order."""
+
+    order: list = field(default_factory=list)  # str (an assigned variable) | WhenAction
+    assertions: list = field(default_factory=list)  # asserts of an algorithm (not in a when)
+    spans: dict[str, Span] = field(default_factory=dict)  # where each variable is first set
+
+
+@dataclass
+class _Run:
+    """The state of executing a body: 'when-equation' (equations of a when-clause,
+    solved together), 'when-statement' or 'algorithm' (statements, in order)."""
+
+    mode: str
+    origin: str
+    out: _RunOut
+    env: dict[str, fx.Expr] = field(default_factory=dict)  # variable -> value so far
+    guard: fx.Expr | None = None  # the if-conditions this code runs under
+    in_loop: bool = False
+
+
+def _and(a: fx.Expr | None, b: fx.Expr | None) -> fx.Expr | None:
+    if a is None:
+        return b
+    if b is None:
+        return a
+    return fx.Logic("and", a, b)
+
+
+def _substitute_reads(e: fx.Expr, value) -> fx.Expr:
+    """Replace variable reads, except inside pre() (the value before the event)."""
+    if isinstance(e, fx.Var):
+        r = value(e)
+        return e if r is None else r
+    if isinstance(e, fx.Call) and e.func in ("pre", _UNASSIGNED):
+        return e
+    kids = fx.children(e)
+    if not kids:
+        return e
+    new = tuple(_substitute_reads(k, value) for k in kids)
+    return e if new == kids else fx.rebuild(e, new)
+
+
+def _replace_unassigned(e: fx.Expr, initial) -> fx.Expr:
+    if isinstance(e, fx.Call) and e.func == _UNASSIGNED:
+        return initial(e.args[0])
+    kids = fx.children(e)
+    if not kids:
+        return e
+    new = tuple(_replace_unassigned(k, initial) for k in kids)
+    return e if new == kids else fx.rebuild(e, new)
+
+
+def _resolve_equations(env: dict[str, fx.Expr], spans: dict[str, Span],
+                       span: Span) -> dict[str, fx.Expr]:
+    """The equations `v = value` of one when-branch hold together: substitute the
+    branch's own targets into the values (`y = 2*x; x = pre(x) + 1`)."""
+    out = dict(env)
+    for _ in range(len(out) + 1):
+        changed = False
+        for name, value in out.items():
+            new = _substitute_reads(value, lambda v: out.get(v.name) if not v.der and
+                                    v.name != name else None)
+            if new != value:
+                out[name] = new
+                changed = True
+        if not changed:
+            return out
+    cyclic = sorted(n for n, v in out.items() if any(x.name in out for x in fx.variables(v)))
+    raise MdlcError("the equations of this when-clause depend on each other in a cycle: "
+                    + ", ".join(cyclic[:4]), spans.get(cyclic[0], span) if cyclic else span)
 
 
 # ============================================================ edge classification
@@ -1329,6 +2229,39 @@ def _kind(t: Terminal | None) -> str:
 def _did_you_mean(name: str, candidates) -> tuple[str, ...]:
     close = difflib.get_close_matches(name, sorted(candidates), n=3, cutoff=0.6)
     return tuple(f"did you mean '{c}'?" for c in close)
+
+
+_EVENT_CALLS = ("pre", "edge", "change", "sample", "initial", "terminal", "noEvent")
+
+
+def _div(a: fx.Expr, b: fx.Expr) -> fx.Expr:
+    """div(a, b): the quotient with its fractional part discarded (towards zero)."""
+    q = _arith("/", a, b)
+    if isinstance(q, fx.Num):
+        return fx.Num(float(math.trunc(q.value)))
+    return fx.If(fx.Compare(">=", q, fx.ZERO), fx.Call("floor", (q,)), fx.Call("ceil", (q,)))
+
+
+_INTEGER_DIVISION = {
+    "div": _div,
+    # mod(a, b) = a - floor(a/b)*b;  rem(a, b) = a - div(a, b)*b
+    "mod": lambda a, b: fx.sub(a, _arith("*", fx.Call("floor", (_arith("/", a, b),)), b)),
+    "rem": lambda a, b: fx.sub(a, _arith("*", _div(a, b), b)),
+}
+
+
+def _is_parametric(e: fx.Expr, variables: dict[str, FlatVariable]) -> bool:
+    """Is e known when the model is compiled (parameters and literals only)?"""
+    for n in fx.walk(e):
+        if isinstance(n, fx.Time):
+            return False
+        if isinstance(n, fx.Call) and n.func in fx.EVENT_OPERATORS:
+            return False
+        if isinstance(n, fx.Var):
+            var = variables.get(n.name)
+            if var is None or var.variability not in _PARAMETRIC or n.der:
+                return False
+    return True
 
 
 def _der(e: fx.Expr) -> fx.Expr:

@@ -50,9 +50,10 @@ model is stiff), so DoSteps on the simulator's output grid reproduce its CSV.
 Directional derivatives come from the analytic state Jacobian (d der(x)/dx); they
 are declared only when the model has it and no outputs.
 
-The model has no inputs (the language has none at the top level yet) and no
-events: numberOfEventIndicators is 0 and the event hooks of fmu_model.c are NULL
-(runtime/fmi/README.md says where issue 5 plugs them in). The compile of the
+The model has no inputs (the language has none at the top level yet). Events come
+from the model's own functions (mdlc_model.h): the event indicators are its zero
+crossings (FMI 2 numberOfEventIndicators), variables assigned in when-clauses are
+variability="discrete". The compile of the
 model-independent sources is cached in $MDLC_CACHE per source text and flags.
 """
 from __future__ import annotations
@@ -313,7 +314,7 @@ class FmuDescription:
     source_files: list[str]
     refs: list[tuple[int, int]] = field(default_factory=list)  # (type code, access) per vr
     naming: str = "structured"
-    # events (issue 5): the count goes to FMI 2's numberOfEventIndicators; FMI 3 needs a
+    # the model's zero crossings: FMI 2's numberOfEventIndicators; FMI 3 needs a
     # variable per indicator (not generated yet)
     n_event_indicators: int = 0
 
@@ -414,7 +415,8 @@ def describe(causal: CausalModel, info: dict, internal: bool = False,
         is_state = (var.name, var.der) in state_index
         top = var.der == 0 and _top_level(var.name) and fv.causality == "output"
         causality = "output" if top else "local"
-        variability = "continuous" if vtype == "Real" else "discrete"
+        discrete = vtype != "Real" or getattr(fv, "variability", "") == "discrete"
+        variability = "discrete" if discrete and not var.der else "continuous"
         unit = fv.unit
         for _ in range(var.der):
             unit = _derivative_unit(unit)
@@ -515,7 +517,17 @@ def describe(causal: CausalModel, info: dict, internal: bool = False,
         state_nominals=nominals, has_jacobian=bool(info["jacobian"]),
         experiment={"startTime": exp.start_time, "stopTime": exp.stop_time,
                     "tolerance": exp.tolerance, "stepSize": interval},
-        source_files=list(causal.source_files), refs=refs, naming=naming)
+        source_files=list(causal.source_files), refs=refs, naming=naming,
+        n_event_indicators=_event_indicator_count(causal, info))
+
+
+def _event_indicator_count(causal: CausalModel, info: dict) -> int:
+    """The model's zero crossings (one per relation of its event info; model_info.json's
+    count when the code generator wrote one)."""
+    if "n_zero_crossings" in info:
+        return int(info["n_zero_crossings"])
+    events = getattr(causal, "events", None)
+    return len(events.relations) if events is not None else 0
 
 
 def _class_description(compilation) -> str:
@@ -722,8 +734,10 @@ def model_description(desc: FmuDescription, fmi: int = 2, kinds: Sequence[str] =
         ("variableNamingConvention", desc.naming)]
     if fmi == 2:
         header.append(("numberOfEventIndicators", desc.n_event_indicators))
-    elif desc.n_event_indicators:
-        raise MdlcError("fmu: FMI 3 event indicators (variables) are not generated yet")
+    elif desc.n_event_indicators and "me" in kinds:
+        # co-simulation handles the events inside DoStep and needs no indicators
+        raise MdlcError("fmu: FMI 3 model exchange with event indicators is not supported yet"
+                        " (build FMI 2, or FMI 3 co-simulation: --kind cs)")
     interfaces = []
     for kind in ("me", "cs"):
         if kind in kinds:
@@ -818,6 +832,7 @@ def documentation_html(desc: FmuDescription, fmi: int) -> str:
     return _render("fmi2/documentation.html.j2", model_name=desc.model_name,
                    description=desc.description, fmi="2.0" if fmi == 2 else "3.0",
                    guid=desc.guid, n_states=desc.n_states, rows=rows,
+                   n_event_indicators=desc.n_event_indicators,
                    generator=f"mdlc {__version__}")
 
 
@@ -891,7 +906,42 @@ def generate_sources(compilation, fmi: int = 2, kinds: Sequence[str] = ("me", "c
         if name in files:
             raise MdlcError(f"fmu: two source files are called '{name}'")
         files[name] = data
+    files.update(external_files(compilation.sources))
     return desc, files
+
+
+EXTERNAL_BUILD = "external/build.json"
+
+
+def external_files(sources: dict[str, str]) -> dict[str, bytes]:
+    """The C code of external functions for sources/external/: the files of each
+    IncludeDirectory (external/include<k>/), the C sources (external/src/) and
+    external/build.json, the build description with these relative paths and the
+    libraries (-l). Library directories are used where the FMU is built, not packaged."""
+    from .build import external_build
+    ext = external_build(sources)
+    if ext is None:
+        return {}
+    files: dict[str, bytes] = {}
+    include_dirs = []
+    for k, d in enumerate(ext.include_directories):
+        folder = f"external/include{k}"
+        include_dirs.append(folder)
+        if Path(d).is_dir():
+            for f in sorted(p for p in Path(d).iterdir() if p.is_file()):
+                files[f"{folder}/{f.name}"] = f.read_bytes()
+    srcs = []
+    for path in ext.sources:
+        name = f"external/src/{Path(path).name}"
+        if name in files:
+            raise MdlcError(f"fmu: two external C sources are called '{Path(path).name}'")
+        files[name] = Path(path).read_bytes()
+        srcs.append(name)
+    build = {"include_directories": include_dirs, "sources": srcs,
+             "libraries": list(ext.libraries),
+             "library_directories": list(ext.library_directories)}
+    files[EXTERNAL_BUILD] = (json.dumps(build, indent=1) + "\n").encode("utf-8")
+    return files
 
 
 def _cc() -> str:
@@ -918,9 +968,11 @@ def _common_objects(files: dict[str, bytes], extra_flags: Sequence[str]) -> list
     from .build import CFLAGS, cache_dir
     cc = _cc()
     flags = [*CFLAGS, "-fPIC", "-fvisibility=hidden", *extra_flags]
-    common = sorted(n for n in files if n.endswith(".c") and n not in MODEL_FILES)
+    common = sorted(n for n in files if n.endswith(".c") and n not in MODEL_FILES
+                    and not n.startswith("external/"))
     digest = hashlib.sha256("\0".join([cc, *flags]).encode())
-    shared = sorted(n for n in files if n.endswith((".c", ".h")) and n not in MODEL_FILES)
+    shared = sorted(n for n in files if n.endswith((".c", ".h")) and n not in MODEL_FILES
+                    and not n.startswith("external/"))
     for name in shared:
         digest.update(name.encode() + b"\0" + files[name])
     out = cache_dir() / f"fmu-objects-{digest.hexdigest()[:16]}"
@@ -952,9 +1004,18 @@ def compile_shared(src_dir: Path, files: dict[str, bytes], output: Path,
     errors, and so is any symbol left unresolved."""
     from .build import CFLAGS
     objects = _common_objects(files, extra_flags)
-    _run_cc([_cc(), *CFLAGS, *SO_FLAGS, *extra_flags, "-I", str(src_dir),
-             *(str(src_dir / f) for f in MODEL_FILES), *map(str, objects), "-lm", "-o",
-             str(output)], "compiling the FMU")
+    flags, ext_in, ext_link = list(CFLAGS), [], []
+    if EXTERNAL_BUILD in files:  # external functions: the user's C code, not held to -Werror
+        build = json.loads(files[EXTERNAL_BUILD])
+        flags = [f for f in CFLAGS if f != "-Werror"]
+        for d in build["include_directories"]:
+            ext_in += ["-I", str(src_dir / d)]
+        ext_in += [str(src_dir / f) for f in build["sources"]]
+        ext_link = [f for d in build["library_directories"] for f in ("-L", d)] + \
+            [f"-l{lib}" for lib in build["libraries"]]
+    _run_cc([_cc(), *flags, *SO_FLAGS, *extra_flags, "-I", str(src_dir), *ext_in,
+             *(str(src_dir / f) for f in MODEL_FILES), *map(str, objects), *ext_link, "-lm",
+             "-o", str(output)], "compiling the FMU")
 
 
 def build_fmu(compilation, output: Path, fmi: int = 2, kinds: Sequence[str] = ("me", "cs"),
@@ -981,7 +1042,9 @@ def assemble(desc: FmuDescription, files: dict[str, bytes], output: Path, fmi: i
     """Compile `files` (model.c, fmu_model.c and support_files(fmi)) and zip the FMU."""
     kinds = _kinds(kinds)
     files = dict(files)
-    c_files = sorted(n for n in files if n.endswith(".c"))
+    # included C files of external functions (external/include<k>/) are no sources
+    c_files = sorted(n for n in files if n.endswith(".c")
+                     and not n.startswith("external/include"))
     if fmi == 3:
         files["buildDescription.xml"] = build_description(desc, c_files).encode("utf-8")
     plat = platform_dir(fmi)
@@ -991,6 +1054,7 @@ def assemble(desc: FmuDescription, files: dict[str, bytes], output: Path, fmi: i
         src = Path(tmp) / "sources"
         src.mkdir()
         for name, data in files.items():
+            (src / name).parent.mkdir(parents=True, exist_ok=True)
             (src / name).write_bytes(data)
         so = Path(tmp) / f"{desc.identifier}.so"
         compile_shared(src, files, so, extra_flags)

@@ -1,7 +1,8 @@
 """Translation statistics (`mdlc check`, `--json`) and the Graphviz system graph.
 
 The JSON keys are a public contract: components, nodes, edges,
-graph_components, branches, chords, states, equations, algebraic_loops.
+graph_components, branches, chords, states, equations, algebraic_loops,
+zero_crossings, time_events, when_clauses, discrete.
 """
 from __future__ import annotations
 
@@ -33,7 +34,22 @@ def translation_stats(c: Compilation) -> dict:
         "initial_equations": len(eqs.initial_equations),
         "warnings": [d.format() for d in c.warnings],
         "replaceables": [_choice_cost(ch, c) for ch in c.flat.replaceables],
+        **_event_stats(c),
         **_multibody_stats(c),
+    }
+
+
+def _event_stats(c: Compilation) -> dict:
+    """Relations watched for zero crossings, sample() time events, when-clauses
+    and the discrete variables (all zero/empty for a continuous model)."""
+    info = c.causal.events if c.causal else None
+    discrete = [n for n, v in c.flat.variables.items() if v.variability == "discrete"] \
+        if c.flat else []
+    return {
+        "zero_crossings": len(info.relations) if info is not None else 0,
+        "time_events": len(info.samples) if info is not None else 0,
+        "when_clauses": len(info.whens) if info is not None else 0,
+        "discrete": discrete,
     }
 
 
@@ -87,6 +103,10 @@ def format_stats(s: dict) -> str:
         f"  algebraic loops   {len(loops)}" + (f" (sizes {', '.join(map(str, loops))})"
                                               if loops else ""),
     ]
+    if s["zero_crossings"] or s["time_events"] or s["when_clauses"] or s["discrete"]:
+        lines.append(f"  events            {s['zero_crossings']} zero crossings, "
+                     f"{s['time_events']} time events (sample), {s['when_clauses']} "
+                     f"when-clauses, {len(s['discrete'])} discrete variables")
     if "bodies" in s:
         groups = "; ".join("{" + ", ".join(g) + "}" for g in s["composite_bodies"])
         lines += [
@@ -142,6 +162,7 @@ def emit_text(c: Compilation, what: str) -> str:
         lines += [f"  connect({cn.a}, {cn.b});" for cn in f.connections]
         lines.append("equation")
         lines += [f"  {fx.to_text(e.lhs)} = {fx.to_text(e.rhs)};" for e in f.equations]
+        lines += _events_text(f.events)
         return "\n".join(lines) + "\n"
     if what == "equations":
         eqs = c.equations
@@ -163,3 +184,23 @@ def emit_text(c: Compilation, what: str) -> str:
     if what == "c":
         return "".join(text for name, text in sorted(c.sources.items()) if name.endswith(".c"))
     raise ValueError(what)
+
+
+def _events_text(info) -> list[str]:
+    """The events stage's products, for --emit flat."""
+    if info is None:
+        return []
+    lines = ["events"]
+    lines += [f"  $rel[{k}]: {r.text}" for k, r in enumerate(info.relations)]
+    lines += [f"  $sample[{k}]: sample({fx.to_text(smp.start)}, {fx.to_text(smp.interval)})"
+              for k, smp in enumerate(info.samples)]
+    branch = 0
+    for w in info.whens:
+        for b in w.branches:
+            lines.append(f"  when $when[{branch}] {fx.to_text(b.condition)}:")
+            branch += 1
+            for a in b.actions:
+                value = fx.to_text(a.value) if a.value is not None else repr(a.message)
+                lines.append(f"    {a.kind} {a.target + ' := ' if a.target else ''}{value}")
+    lines += [f"  assert {fx.to_text(a.condition)}: {a.message!r}" for a in info.assertions]
+    return lines

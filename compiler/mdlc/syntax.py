@@ -44,12 +44,7 @@ KEYWORDS = frozenset("""
 """.split())
 
 _UNSUPPORTED_KEYWORDS = {
-    "algorithm": "algorithm sections are not supported by mdlc; write equations instead",
     "enumeration": "enumeration types are not supported by mdlc",
-    "external": "external functions are not supported by mdlc",
-    "while": "'while' loops (algorithm statements) are not supported by mdlc",
-    "break": "'break' (an algorithm statement) is not supported by mdlc",
-    "return": "'return' (an algorithm statement) is not supported by mdlc",
     "pure": "'pure' functions are not supported by mdlc",
     "impure": "'impure' functions are not supported by mdlc",
 }
@@ -77,6 +72,8 @@ class _Lexer(Lexer):
     - `end` inside ( [ { is END_SUB, the `end` of a subscript like `x[end - 1]`
       (`end` closing a class, `for`, `if` or `when` is never inside brackets);
     - `initial` directly followed by `(` is INITIAL_FN, the `initial()` call;
+    - `reference` is a keyword only where a branch terminal stands (after ':' or
+      '->', outside brackets); elsewhere it is a name (Modelica does not reserve it);
     - reserved words the grammar does not use, `redeclare`/`replaceable` in a
       modification, bad characters, unclosed comments and strings raise
       `_LexProblem` with a readable message.
@@ -103,6 +100,7 @@ class _Lexer(Lexer):
         line, line_start = 1, 0
         depth = 0
         pending = None  # an INITIAL token waiting for its successor
+        previous = ""  # the type of the last token yielded
         while pos < n:
             m = match(text, pos)
             if m is None:
@@ -128,6 +126,8 @@ class _Lexer(Lexer):
             else:
                 if kind == "IDENT":
                     kind = keywords.get(value, "IDENT")
+                    if kind == "REFERENCE" and (depth or previous not in ("COLON", "ARROW")):
+                        kind = "NAME"  # a name spelled 'reference' (typed IDENT below)
                 tok = Token(kind, value, pos, line, col, line, col + end - pos, end)
             pos = end
             if pending is not None:
@@ -135,7 +135,9 @@ class _Lexer(Lexer):
                     pending.type = "INITIAL_FN"
                 yield pending
                 pending = None
-            if kind == "IDENT":
+            if kind == "NAME":
+                tok.type = "IDENT"
+            elif kind == "IDENT":
                 if value in KEYWORDS:
                     raise _LexProblem(_UNSUPPORTED_KEYWORDS.get(
                         value, f"'{value}' is a reserved word"), tok)
@@ -149,9 +151,11 @@ class _Lexer(Lexer):
                     tok.type = "END_SUB"
             elif kind == "INITIAL":
                 pending = tok
+                previous = kind
                 continue
             elif kind == "SLASH" and text.startswith("*", pos):
                 raise _LexProblem("unterminated comment: '/*' without '*/'", tok)
+            previous = kind
             yield tok
         if pending is not None:
             yield pending
@@ -225,7 +229,7 @@ _HIDDEN_TERMINALS = {"$END", "END_SUB", "INITIAL_FN"}
 # terminals (by pattern) that can start an expression / equation / declaration
 _EXPR_START = {"(", "[", "{", "true", "false", "der", "not", "+", "-", ".+", ".-", "if",
                "IDENT", "UNSIGNED_NUMBER", "STRING", "END_SUB", "INITIAL_FN"}
-_EQUATION_START = _EXPR_START | {"connect", "for", "when"}
+_EQUATION_START = _EXPR_START | {"connect", "for", "when", "while", "break", "return"}
 _DECLARATION_START = {"IDENT", "class", "model", "record", "block", "connector", "type",
                       "package", "function", "operator", "expandable", "partial",
                       "encapsulated", "redeclare", "final", "inner", "outer", "replaceable",
@@ -336,7 +340,7 @@ def _open_construct(e: UnexpectedInput) -> str:
     for i in range(len(stack) - 1, -1, -1):
         item = stack[i]
         if isinstance(item, Token):
-            if item.type in ("FOR", "IF", "WHEN"):
+            if item.type in ("FOR", "IF", "WHEN", "WHILE"):
                 return f"'end {item.value};'"
         elif isinstance(item, _ClassPrefixes):
             if i + 1 < len(stack) and isinstance(stack[i + 1], Token):
@@ -495,7 +499,9 @@ class _ComponentGroup(NamedTuple):
 
 
 class _Section(NamedTuple):
-    kind: str  # 'public' | 'protected' | 'equation' | 'initial' | 'branches'
+    # 'public' | 'protected' | 'equation' | 'initial' | 'branches' |
+    # 'algorithm' | 'initial algorithm' (items: (ast.Algorithm,))
+    kind: str
     items: tuple
 
 
@@ -518,6 +524,10 @@ class _Pair(NamedTuple):  # (condition, value-or-body) of elseif / elsewhen
 
 class _Else(NamedTuple):
     body: tuple
+
+
+class _Slot(NamedTuple):  # output_slot of a tuple assignment
+    ref: "ast.NameRef | None"
 
 
 class _Within(NamedTuple):
@@ -553,6 +563,9 @@ class _Body:
     initial_equations: tuple[ast.Equation, ...]
     branches: tuple[ast.Branch, ...]
     annotation: ast.Annotation | None
+    algorithms: tuple[ast.Algorithm, ...] = ()
+    initial_algorithms: tuple[ast.Algorithm, ...] = ()
+    external: ast.ExternalClause | None = None
 
 
 _EMPTY_BODY = _Body((), (), (), (), (), (), (), None)
@@ -628,7 +641,9 @@ class _ToAst(Transformer):
             initial_equations=body.initial_equations, branches=body.branches,
             annotation=spec.annotation, short=spec.short,
             span=self._sp(prefixes.first if len(c) == 2 else c[0], spec.last),
-            end_name=spec.end_name, kind_qualifier=prefixes.qualifier)
+            end_name=spec.end_name, kind_qualifier=prefixes.qualifier,
+            algorithms=body.algorithms, initial_algorithms=body.initial_algorithms,
+            external=body.external)
 
     def class_prefixes(self, c):
         """class_prefixes: PARTIAL? ("class" | "model" | OPERATOR? "record" | "block"
@@ -680,7 +695,8 @@ class _ToAst(Transformer):
         return c[0]
 
     def composition(self, c):
-        """composition: element_list composition_section* composition_annotation?"""
+        """composition: element_list composition_section* external_clause?
+                        composition_annotation?"""
         components: list[ast.Component] = []
         extends: list[ast.Extends] = []
         imports: list[ast.Import] = []
@@ -688,11 +704,17 @@ class _ToAst(Transformer):
         equations: list[ast.Equation] = []
         initial: list[ast.Equation] = []
         branches: list[ast.Branch] = []
+        algorithms: list[ast.Algorithm] = []
+        initial_algorithms: list[ast.Algorithm] = []
+        external = None
         annotation = None
         protected = False
         for part in c:
             if isinstance(part, ast.Annotation):
                 annotation = part
+                continue
+            if isinstance(part, ast.ExternalClause):
+                external = part
                 continue
             if isinstance(part, _Section):
                 kind, items = part.kind, part.items
@@ -704,6 +726,12 @@ class _ToAst(Transformer):
                     continue
                 if kind == "branches":
                     branches.extend(items)
+                    continue
+                if kind == "algorithm":
+                    algorithms.extend(items)
+                    continue
+                if kind == "initial algorithm":
+                    initial_algorithms.extend(items)
                     continue
                 protected = kind == "protected"
             else:  # the leading element_list
@@ -718,7 +746,36 @@ class _ToAst(Transformer):
                 else:
                     classes.append(el)
         return _Body(tuple(components), tuple(extends), tuple(imports), tuple(classes),
-                     tuple(equations), tuple(initial), tuple(branches), annotation)
+                     tuple(equations), tuple(initial), tuple(branches), annotation,
+                     tuple(algorithms), tuple(initial_algorithms), external)
+
+    def external_clause(self, c):
+        """external_clause: EXTERNAL STRING? external_function_call? annotation_clause? ";"
+        (a trailing ';' is not kept: the span ends at the last part)"""
+        language = "C"
+        call = None
+        annotation = None
+        for x in c[1:]:
+            if isinstance(x, Token):
+                language = _decode_string(x, self.path)
+            elif isinstance(x, ast.Annotation):
+                annotation = x
+            else:
+                call = x
+        output, function, args = call if call is not None else (None, None, ())
+        return ast.ExternalClause(language, output, function, args, annotation,
+                                  self._sp(c[0], c[-1] if len(c) > 1 else c[0]))
+
+    def external_function_call(self, c):
+        """external_function_call: component_reference (EQUAL component_reference)?
+                                   function_call_args"""
+        args: _Args = c[-1]
+        if args.named:
+            raise MdlcError("the arguments of an external function call cannot be named",
+                            args.named[0][1].span)
+        if len(c) == 4:
+            return (c[0], c[2], args.args)
+        return (None, c[0], args.args)
 
     def public_section(self, c):
         """composition_section: "public" element_list"""
@@ -1003,14 +1060,108 @@ class _ToAst(Transformer):
         """for_index: IDENT ("in" expression)?"""
         return ast.ForIndex(c[0].value, c[1] if len(c) == 2 else None, self._sp(c[0], c[-1]))
 
+    # B.2.6 statements -------------------------------------------------------
+
+    def algorithm_section(self, c):
+        """algorithm_section: INITIAL? ALGORITHM (statement ";")*"""
+        initial = c[0].type == "INITIAL"
+        keyword = c[1] if initial else c[0]
+        statements = tuple(c[2:] if initial else c[1:])
+        last = statements[-1] if statements else keyword
+        alg = ast.Algorithm(statements, self._sp(c[0], last))
+        return _Section("initial algorithm" if initial else "algorithm", (alg,))
+
+    def assign_statement(self, c):
+        """assign_statement: component_reference ASSIGN expression comment?"""
+        return ast.AssignStatement(c[0], c[2], self._sp(c[0], c[2]))
+
+    def tuple_assign_statement(self, c):
+        """tuple_assign_statement: LPAR output_slot ("," output_slot)* RPAR ASSIGN
+                                   component_reference function_call_args comment?"""
+        k = next(i for i, x in enumerate(c) if isinstance(x, Token) and x.type == "RPAR")
+        targets = tuple(x.ref for x in c[1:k])
+        func, args = c[k + 2], c[k + 3]
+        call = ast.Call(func, args.args, args.named, self._sp(func, args))
+        return ast.TupleAssignStatement(targets, call, self._sp(c[0], args))
+
+    def output_slot(self, c):
+        """output_slot: component_reference?  (an empty slot skips that output)"""
+        return _Slot(c[0] if c else None)
+
+    def call_statement(self, c):
+        """call_statement: component_reference function_call_args comment?"""
+        func: ast.NameRef = c[0]
+        args: _Args = c[1]
+        span = self._sp(func, args)
+        return ast.CallStatement(ast.Call(func, args.args, args.named, span), span)
+
+    def break_statement(self, c):
+        """break_statement: BREAK comment?"""
+        return ast.BreakStatement(self._tok(c[0]))
+
+    def return_statement(self, c):
+        """return_statement: RETURN comment?"""
+        return ast.ReturnStatement(self._tok(c[0]))
+
+    def if_statement(self, c):
+        """if_statement: IF expression "then" statement_list elseif_statement*
+                         else_statement? "end" IF comment?"""
+        branches = [(c[1], c[2])]
+        else_body: tuple = ()
+        end_tok = c[0]
+        for x in c[3:]:
+            if isinstance(x, _Pair):
+                branches.append((x.cond, x.then))
+            elif isinstance(x, _Else):
+                else_body = x.body
+            elif isinstance(x, Token):
+                end_tok = x
+        return ast.IfStatement(tuple(branches), else_body, self._sp(c[0], end_tok))
+
+    def elseif_statement(self, c):
+        """elseif_statement: "elseif" expression "then" statement_list"""
+        return _Pair(c[0], c[1])
+
+    def else_statement(self, c):
+        """else_statement: "else" statement_list"""
+        return _Else(c[0])
+
+    def for_statement(self, c):
+        """for_statement: FOR for_indices "loop" statement_list "end" FOR comment?"""
+        return ast.ForStatement(c[1], c[2], self._sp(c[0], c[3]))
+
+    def while_statement(self, c):
+        """while_statement: WHILE expression "loop" statement_list "end" WHILE comment?"""
+        return ast.WhileStatement(c[1], c[2], self._sp(c[0], c[3]))
+
+    def when_statement(self, c):
+        """when_statement: WHEN expression "then" statement_list elsewhen_statement*
+                           "end" WHEN comment?"""
+        branches = [(c[1], c[2])]
+        end_tok = c[0]
+        for x in c[3:]:
+            if isinstance(x, _Pair):
+                branches.append((x.cond, x.then))
+            elif isinstance(x, Token):
+                end_tok = x
+        return ast.WhenStatement(tuple(branches), self._sp(c[0], end_tok))
+
+    def elsewhen_statement(self, c):
+        """elsewhen_statement: "elsewhen" expression "then" statement_list"""
+        return _Pair(c[0], c[1])
+
+    def statement_list(self, c):
+        """statement_list: (statement ";")*"""
+        return tuple(c)
+
     def branches_section(self, c):
         """branches_section: "branches" (branch ";")*"""
         return _Section("branches", tuple(c))
 
     def branch(self, c):
-        """branch: component_reference "," component_reference ":" terminal "->" terminal comment?
+        """branch: component_reference "," component_reference ":" terminal ARROW terminal comment?
         (the comment is accepted and ignored)"""
-        across, through, frm, to = c[:4]
+        across, through, frm, _arrow, to = c[:5]
         return ast.Branch(across, through, None if isinstance(frm, Token) else frm,
                           None if isinstance(to, Token) else to, self._sp(across, to))
 

@@ -453,10 +453,14 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
 fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint,
                       fmi2Real communicationStepSize, fmi2Boolean noSetFMUStatePriorToCurrentPoint)
 {
+    int st;
     INSTANCE(c);
     (void)noSetFMUStatePriorToCurrentPoint;
-    return status2(mdlc_fmu_do_step(f, "fmi2DoStep", currentCommunicationPoint,
-                                    communicationStepSize));
+    st = mdlc_fmu_do_step(f, "fmi2DoStep", currentCommunicationPoint, communicationStepSize);
+    /* terminate() inside the step: Discard, fmi2Terminated and fmi2LastSuccessfulTime tell */
+    if (st == MDLC_OK && f->model_terminated)
+        return fmi2Discard;
+    return status2(st);
 }
 
 fmi2Status fmi2CancelStep(fmi2Component c)
@@ -502,7 +506,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boo
         return status2(mdlc_fmu_fail(f, MDLC_ERROR, "fmi2GetBooleanStatus: value is NULL"));
     if (s != fmi2Terminated)
         return fmi2Discard;
-    *value = fmi2False;
+    *value = f->model_terminated ? fmi2True : fmi2False;
     return fmi2OK;
 }
 

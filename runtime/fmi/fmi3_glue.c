@@ -695,7 +695,7 @@ fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventI
     if (nEventIndicators == NULL)
         return status3(mdlc_fmu_fail(f, MDLC_ERROR, "fmi3GetNumberOfEventIndicators: NULL"
                                      " argument"));
-    *nEventIndicators = (size_t)f->info->n_event_indicators;
+    *nEventIndicators = (size_t)mdlc_fmu_n_event_indicators(f);
     return fmi3OK;
 }
 
@@ -746,8 +746,10 @@ fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentCommunicationPoi
         return status3(mdlc_fmu_fail(f, MDLC_ERROR, "fmi3DoStep: NULL argument"));
     st = mdlc_fmu_do_step(f, "fmi3DoStep", currentCommunicationPoint, communicationStepSize);
     *eventHandlingNeeded = fmi3False; /* events inside the step are handled by the FMU */
-    *terminateSimulation = fmi3False;
-    *earlyReturn = fmi3False;
+    /* terminate() inside the step: it ended there (lastSuccessfulTime) */
+    *terminateSimulation = st == MDLC_OK && f->model_terminated ? fmi3True : fmi3False;
+    *earlyReturn = *terminateSimulation &&
+                   f->t < currentCommunicationPoint + communicationStepSize;
     *lastSuccessfulTime = f->last_successful_time;
     return status3(st);
 }

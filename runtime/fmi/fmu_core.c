@@ -16,6 +16,14 @@
 #include "mdlc_report.h"
 #include "mdlc_sim.h"
 
+/* length of v: the variables and the event memory */
+static int work_size(const mdlc_model *m) { return m->n_work > m->n_vars ? m->n_work : m->n_vars; }
+
+int mdlc_fmu_n_event_indicators(const mdlc_fmu *f)
+{
+    return f->model->zero_crossings ? f->model->n_zero_crossings : 0;
+}
+
 const char *const mdlc_fmu_log_category_names[MDLC_LOG_COUNT] = {
     "logEvents", "logStatusWarning", "logStatusDiscard", "logStatusError"};
 
@@ -139,6 +147,7 @@ static void release_all(mdlc_fmu *f)
 {
     void (*release)(void *) = f->release;
     drop_solver(f);
+    mdlc_events_free(&f->events);
     release(f->p);
     release(f->x);
     release(f->dx);
@@ -212,12 +221,17 @@ mdlc_fmu *mdlc_fmu_new(const char *name, int cosim, const char *token,
     f->p = (double *)take(f, (size_t)m->n_params, sizeof(double), &ok);
     f->x = (double *)take(f, (size_t)m->n_states, sizeof(double), &ok);
     f->dx = (double *)take(f, (size_t)m->n_states, sizeof(double), &ok);
-    f->v = (double *)take(f, (size_t)m->n_vars, sizeof(double), &ok);
+    f->v = (double *)take(f, (size_t)work_size(m), sizeof(double), &ok);
     f->x_start = (double *)take(f, (size_t)m->n_states, sizeof(double), &ok);
     f->x_start_set = (unsigned char *)take(f, (size_t)m->n_states, 1, &ok);
     f->state_of_var = (int *)take(f, (size_t)m->n_vars, sizeof(int), &ok);
     f->der_of_var = (int *)take(f, (size_t)m->n_vars, sizeof(int), &ok);
     if (!ok) {
+        mdlc_fmu_fail(&probe, MDLC_ERROR, "Instantiate: out of memory");
+        release_all(f);
+        return NULL;
+    }
+    if (mdlc_events_init(&f->events, m, f->p, f->x, f->v) != MDLC_OK) {
         mdlc_fmu_fail(&probe, MDLC_ERROR, "Instantiate: out of memory");
         release_all(f);
         return NULL;
@@ -252,8 +266,10 @@ int mdlc_fmu_reset(mdlc_fmu *f)
         f->x[k] = f->dx[k] = f->x_start[k] = 0.0;
         f->x_start_set[k] = 0;
     }
-    for (k = 0; k < m->n_vars; k++)
+    for (k = 0; k < work_size(m); k++)
         f->v[k] = 0.0;
+    f->event_done = 0;
+    f->model_terminated = 0;
     f->t = f->start_time = m->start_time;
     f->stop_time = m->stop_time;
     f->stop_defined = 0;
@@ -328,6 +344,34 @@ static int refresh(mdlc_fmu *f)
     return MDLC_OK;
 }
 
+/* The event iteration at f->t (initial: the initialization event). The flags go to
+ * f->event_flags; a co-simulation integrator restarts afterwards. */
+static int handle_event(mdlc_fmu *f, int initial)
+{
+    const mdlc_model *m = f->model;
+    int st, flags = 0;
+    f->event_flags = 0;
+    f->event_done = 1;
+    if (m->event_update == NULL)
+        return MDLC_OK;
+    if (refresh(f) != MDLC_OK)
+        return MDLC_ERROR;
+    model_begin(f);
+    st = m->event_update(f->t, f->x, f->p, f->v, initial, &flags);
+    model_end();
+    if (st >= MDLC_DISCARD)
+        return mdlc_fmu_fail(f, MDLC_ERROR, "the event at t=%.15g failed", f->t);
+    f->values_stale = 1;
+    f->event_flags = flags;
+    if (flags & MDLC_EVENT_TERMINATE)
+        f->model_terminated = 1;
+    mdlc_fmu_log(f, MDLC_OK, MDLC_LOG_EVENTS, "%sevent at t=%.15g%s%s",
+                 initial ? "initialization " : "", f->t,
+                 flags & MDLC_EVENT_STATES_CHANGED ? " (states re-initialized)" : "",
+                 flags & MDLC_EVENT_TERMINATE ? " (terminate() called)" : "");
+    return MDLC_OK;
+}
+
 /* ---------------------------------------------------------------- modes */
 
 int mdlc_fmu_setup(mdlc_fmu *f, const char *fn, int tolerance_defined, double tolerance,
@@ -368,8 +412,10 @@ int mdlc_fmu_exit_init(mdlc_fmu *f, const char *fn)
         return MDLC_ERROR;
     if (f->init_stale && compute_initial(f) != MDLC_OK)
         return MDLC_ERROR;
-    f->last_successful_time = f->t;
     f->mode = (!f->cosim || f->event_mode_used) ? MDLC_FMU_EVENT : MDLC_FMU_STEP;
+    if (handle_event(f, 1) != MDLC_OK) /* the initialization event */
+        return MDLC_ERROR;
+    f->last_successful_time = f->t;
     mdlc_fmu_log(f, MDLC_OK, MDLC_LOG_EVENTS, "%s: initialized at t=%.15g", fn, f->t);
     return MDLC_OK;
 }
@@ -538,6 +584,7 @@ int mdlc_fmu_set_time(mdlc_fmu *f, const char *fn, double t)
     if (t != f->t) {
         f->t = t;
         f->values_stale = 1;
+        f->event_done = 0;
     }
     return MDLC_OK;
 }
@@ -553,6 +600,7 @@ int mdlc_fmu_set_states(mdlc_fmu *f, const char *fn, const double *x, size_t n)
         if (f->x[k] != x[k]) {
             f->x[k] = x[k];
             f->values_stale = 1;
+            f->event_done = 0;
         }
     return MDLC_OK;
 }
@@ -601,53 +649,31 @@ int mdlc_fmu_get_nominals(mdlc_fmu *f, const char *fn, double *nominal, size_t n
 
 int mdlc_fmu_get_event_indicators(mdlc_fmu *f, const char *fn, double *z, size_t n)
 {
-    const mdlc_fmu_info *info = f->info;
+    const mdlc_model *m = f->model;
     int st;
     if (mdlc_fmu_allowed(f, fn, MDLC_FMU_INIT | MDLC_FMU_EVENT | MDLC_FMU_CONT |
                                     MDLC_FMU_TERMINATED | MDLC_FMU_ERROR) != MDLC_OK ||
-        check_count(f, fn, z, n, (size_t)info->n_event_indicators, "event indicators") != MDLC_OK)
+        check_count(f, fn, z, n, (size_t)mdlc_fmu_n_event_indicators(f), "event indicators") !=
+            MDLC_OK)
         return MDLC_ERROR;
     if (n == 0)
         return MDLC_OK;
     st = refresh(f);
     if (st != MDLC_OK)
         return st;
-    if (info->event_indicators == NULL)
-        return mdlc_fmu_fail(f, MDLC_ERROR, "%s: the model has no event indicator function", fn);
     model_begin(f);
-    st = info->event_indicators(f->t, f->x, f->p, f->v, z);
+    st = m->zero_crossings(f->t, f->x, f->p, f->v, z);
     model_end();
     if (st >= MDLC_DISCARD)
         return mdlc_fmu_fail(f, st, "%s: the event indicators failed at t=%.15g", fn, f->t);
     return MDLC_OK;
 }
 
-/* The event iteration at f->t: discrete update; the solver restarts afterwards. */
-static int handle_event(mdlc_fmu *f, int *x_changed)
-{
-    int st, changed = 0;
-    *x_changed = 0;
-    if (f->info->event_update == NULL)
-        return MDLC_OK;
-    if (refresh(f) != MDLC_OK)
-        return MDLC_ERROR;
-    model_begin(f);
-    st = f->info->event_update(f->t, f->x, f->p, f->v, &changed);
-    model_end();
-    if (st >= MDLC_DISCARD)
-        return mdlc_fmu_fail(f, MDLC_ERROR, "the event at t=%.15g failed", f->t);
-    f->values_stale = 1;
-    *x_changed = changed;
-    mdlc_fmu_log(f, MDLC_OK, MDLC_LOG_EVENTS, "event at t=%.15g%s", f->t,
-                 changed ? " (states re-initialized)" : "");
-    return MDLC_OK;
-}
-
 static int next_time_event(const mdlc_fmu *f, double after, double *t_event)
 {
-    if (f->info->next_time_event == NULL)
+    if (f->model->next_time_event == NULL)
         return 0;
-    return f->info->next_time_event(after, f->p, t_event);
+    return f->model->next_time_event(after, f->p, t_event);
 }
 
 int mdlc_fmu_update_discrete(mdlc_fmu *f, const char *fn, int *again, int *terminate,
@@ -655,15 +681,20 @@ int mdlc_fmu_update_discrete(mdlc_fmu *f, const char *fn, int *again, int *termi
                              double *next_time)
 {
     double te = 0.0;
-    int changed = 0;
+    int flags = 0;
     if (mdlc_fmu_allowed(f, fn, MDLC_FMU_EVENT) != MDLC_OK)
         return MDLC_ERROR;
-    if (handle_event(f, &changed) != MDLC_OK)
-        return MDLC_ERROR;
+    /* once per event: the initialization event ran at ExitInitializationMode, and the
+     * event iteration settles in one call (a second one would fire sample() again) */
+    if (!f->event_done) {
+        if (handle_event(f, 0) != MDLC_OK)
+            return MDLC_ERROR;
+        flags = f->event_flags;
+    }
     *again = 0;
-    *terminate = 0;
+    *terminate = f->model_terminated;
     *nominals_changed = 0;
-    *values_changed = changed;
+    *values_changed = (flags & MDLC_EVENT_STATES_CHANGED) != 0;
     *next_defined = next_time_event(f, f->t, &te);
     *next_time = *next_defined ? te : 0.0;
     return MDLC_OK;
@@ -673,8 +704,18 @@ int mdlc_fmu_completed_step(mdlc_fmu *f, const char *fn, int *enter_event, int *
 {
     if (mdlc_fmu_allowed(f, fn, MDLC_FMU_CONT) != MDLC_OK)
         return MDLC_ERROR;
-    *enter_event = 0; /* no step events: the model has no discrete state to re-check */
+    *enter_event = 0; /* no step events: relations change only at zero crossings */
     *terminate = 0;
+    if (f->model->check_assertions) {
+        int st;
+        if (refresh(f) != MDLC_OK)
+            return MDLC_ERROR;
+        model_begin(f);
+        st = f->model->check_assertions(f->t, f->p, f->v);
+        model_end();
+        if (st >= MDLC_ERROR)
+            return mdlc_fmu_fail(f, MDLC_ERROR, "%s: an assertion failed at t=%.15g", fn, f->t);
+    }
     return MDLC_OK;
 }
 
@@ -693,6 +734,8 @@ static int start_solver(mdlc_fmu *f)
     model_begin(f);
     st = mdlc_solver_init(&f->solver, o.solver, f->model, f->p, f->x, f->v, f->t, f->resume_h,
                           f->tolerance);
+    if (st == MDLC_OK) /* the event search starts here too */
+        st = mdlc_events_start(&f->events, f->t);
     model_end();
     f->resume_h = 0.0;
     if (st != MDLC_OK) {
@@ -720,6 +763,9 @@ int mdlc_fmu_do_step(mdlc_fmu *f, const char *fn, double t0, double h)
     if (f->stop_defined && target > f->stop_time + slack)
         return mdlc_fmu_fail(f, MDLC_ERROR, "%s: the step to %.15g goes past the stop time %.15g",
                              fn, target, f->stop_time);
+    if (f->model_terminated)
+        return mdlc_fmu_fail(f, MDLC_ERROR, "%s: the model called terminate() at t=%.15g", fn,
+                             f->t);
     f->t = t0;
     if (h == 0.0)
         return MDLC_OK;
@@ -727,14 +773,11 @@ int mdlc_fmu_do_step(mdlc_fmu *f, const char *fn, double t0, double h)
         return MDLC_ERROR;
     f->solver.t = t0;
     while (f->solver.t < target) {
-        double t_next = target, te;
-        int at_event = 0, st, changed;
-        if (next_time_event(f, f->solver.t, &te) && te <= target) {
-            t_next = te;
-            at_event = 1;
-        }
+        int found = 0, flags = 0, st;
         model_begin(f);
-        st = mdlc_solver_advance(&f->solver, t_next);
+        st = mdlc_events_advance(&f->events, &f->solver, target, &found);
+        if (st == MDLC_OK && found)
+            st = mdlc_events_handle(&f->events, f->solver.t, 0, &flags);
         model_end();
         f->t = f->solver.t;
         f->values_stale = 1;
@@ -743,14 +786,22 @@ int mdlc_fmu_do_step(mdlc_fmu *f, const char *fn, double t0, double h)
             return mdlc_fmu_fail(f, MDLC_ERROR, "%s: the integration from t=%.15g to %.15g failed"
                                  " at t=%.15g", fn, t0, target, f->t);
         }
-        if (at_event) {
-            if (handle_event(f, &changed) != MDLC_OK)
-                return MDLC_ERROR;
-            drop_solver(f); /* discontinuity: restart the integrator (FSAL, step size) */
-            f->resume_h = 0.0;
-            if (start_solver(f) != MDLC_OK)
-                return MDLC_ERROR;
+        if (!found)
+            continue;
+        mdlc_fmu_log(f, MDLC_OK, MDLC_LOG_EVENTS, "%s event at t=%.15g%s",
+                     found & MDLC_FOUND_STATE_EVENT ? "state" : "time", f->t,
+                     flags & MDLC_EVENT_STATES_CHANGED ? " (states re-initialized)" : "");
+        drop_solver(f); /* discontinuity: restart the integrator (FSAL, step size) */
+        f->resume_h = 0.0;
+        if (flags & MDLC_EVENT_TERMINATE) {
+            f->model_terminated = 1;
+            f->last_successful_time = f->t;
+            mdlc_fmu_log(f, MDLC_OK, MDLC_LOG_EVENTS, "%s: the model called terminate() at "
+                         "t=%.15g", fn, f->t);
+            return MDLC_OK;
         }
+        if (start_solver(f) != MDLC_OK)
+            return MDLC_ERROR;
     }
     f->t = target;
     f->last_successful_time = target;
@@ -834,7 +885,7 @@ typedef struct {
     char token[64];
     int n_states, n_vars, n_params, cosim;
     unsigned mode;
-    int stop_defined, values_stale, init_stale, event_mode_used;
+    int stop_defined, values_stale, init_stale, event_mode_used, event_done, model_terminated;
     double t, start_time, stop_time, tolerance, last_successful_time;
     double solver_h; /* the integrator's next step size (0: none running) */
 } snapshot_header;
@@ -849,7 +900,7 @@ static const char SNAPSHOT_MAGIC[8] = {'m', 'd', 'l', 'c', 'F', 'M', 'U', '1'};
 static size_t snapshot_size(const mdlc_model *m)
 {
     return sizeof(snapshot_header) +
-           sizeof(double) * (size_t)(m->n_params + 3 * m->n_states + m->n_vars) +
+           sizeof(double) * (size_t)(m->n_params + 3 * m->n_states + work_size(m)) +
            (size_t)m->n_states;
 }
 
@@ -892,6 +943,8 @@ static void snapshot_fill(const mdlc_fmu *f, snapshot *s)
     h.values_stale = f->values_stale;
     h.init_stale = f->init_stale;
     h.event_mode_used = f->event_mode_used;
+    h.event_done = f->event_done;
+    h.model_terminated = f->model_terminated;
     h.t = f->t;
     h.start_time = f->start_time;
     h.stop_time = f->stop_time;
@@ -902,7 +955,7 @@ static void snapshot_fill(const mdlc_fmu *f, snapshot *s)
     out = put(out, f->p, sizeof(double) * (size_t)m->n_params);
     out = put(out, f->x, sizeof(double) * (size_t)m->n_states);
     out = put(out, f->dx, sizeof(double) * (size_t)m->n_states);
-    out = put(out, f->v, sizeof(double) * (size_t)m->n_vars);
+    out = put(out, f->v, sizeof(double) * (size_t)work_size(m));
     out = put(out, f->x_start, sizeof(double) * (size_t)m->n_states);
     put(out, f->x_start_set, (size_t)m->n_states);
 }
@@ -972,7 +1025,7 @@ int mdlc_fmu_set_fmu_state(mdlc_fmu *f, const char *fn, const void *state)
     in = get(in, f->p, sizeof(double) * (size_t)m->n_params);
     in = get(in, f->x, sizeof(double) * (size_t)m->n_states);
     in = get(in, f->dx, sizeof(double) * (size_t)m->n_states);
-    in = get(in, f->v, sizeof(double) * (size_t)m->n_vars);
+    in = get(in, f->v, sizeof(double) * (size_t)work_size(m));
     in = get(in, f->x_start, sizeof(double) * (size_t)m->n_states);
     get(in, f->x_start_set, (size_t)m->n_states);
     f->mode = h.mode;
@@ -980,6 +1033,8 @@ int mdlc_fmu_set_fmu_state(mdlc_fmu *f, const char *fn, const void *state)
     f->values_stale = h.values_stale;
     f->init_stale = h.init_stale;
     f->event_mode_used = h.event_mode_used;
+    f->event_done = h.event_done;
+    f->model_terminated = h.model_terminated;
     f->t = h.t;
     f->start_time = h.start_time;
     f->stop_time = h.stop_time;

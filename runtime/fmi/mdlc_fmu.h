@@ -30,6 +30,7 @@
 
 #include <stddef.h>
 
+#include "mdlc_events.h"
 #include "mdlc_model.h"
 #include "mdlc_solver.h"
 
@@ -44,14 +45,9 @@ enum {
 };
 
 /*
- * What the generated fmu_model.c provides. Event hooks are NULL (and
- * n_event_indicators 0) until the language has events; the core already
- * calls them where FMI needs them:
- *   event_indicators  z[n_event_indicators] at (t, x) with v consistent
- *   next_time_event   1 and *t_event when a time event is pending after t
- *                     (a `sample`), else 0
- *   event_update      the discrete update at an event (t, x, v may change);
- *                     *x_changed = 1 when x was re-initialized
+ * What the generated fmu_model.c provides. The events come from the model
+ * itself (mdlc_model.h): event indicators are its zero crossings, the next
+ * event time its next_time_event, the discrete update its event_update.
  */
 typedef struct {
     int n_refs;                  /* n_vars + n_params */
@@ -61,11 +57,6 @@ typedef struct {
     int model_exchange;          /* the interfaces modelDescription.xml declares */
     int co_simulation;
     int directional_derivatives; /* providesDirectionalDerivative(s) */
-    int n_event_indicators;
-    int (*event_indicators)(double t, const double *x, const double *p, const double *v,
-                            double *z);
-    int (*next_time_event)(double t, const double *p, double *t_event);
-    int (*event_update)(double t, double *x, const double *p, double *v, int *x_changed);
 } mdlc_fmu_info;
 
 extern const mdlc_fmu_info mdlc_fmu_generated_info;
@@ -120,7 +111,7 @@ struct mdlc_fmu {
     double *p;        /* n_params */
     double *x;        /* n_states */
     double *dx;       /* n_states */
-    double *v;        /* n_vars */
+    double *v;        /* n_work (mdlc_model.h): the variables, then the event memory */
     double *x_start;  /* n_states: start values set through value references */
     unsigned char *x_start_set;
     int *state_of_var; /* n_vars: k when v[i] is state k, else -1 */
@@ -129,6 +120,10 @@ struct mdlc_fmu {
 
     mdlc_solver solver; /* co-simulation integrator (the simulator's default method) */
     int solver_ready;
+    mdlc_events events;   /* co-simulation: the event search inside DoStep (events.c) */
+    int event_done;       /* the event iteration ran at the current (t, x) */
+    int model_terminated; /* the model called terminate() */
+    int event_flags;      /* MDLC_EVENT_* of the last event iteration */
     double resume_h;    /* first step of the next integrator start (0: automatic) */
     double last_successful_time;
 };
@@ -193,9 +188,14 @@ int mdlc_fmu_update_discrete(mdlc_fmu *f, const char *fn, int *again, int *termi
                              double *next_time);
 int mdlc_fmu_completed_step(mdlc_fmu *f, const char *fn, int *enter_event, int *terminate);
 
+/* Number of event indicators: the model's zero crossings. */
+int mdlc_fmu_n_event_indicators(const mdlc_fmu *f);
+
 /* ---- co-simulation */
 /* Integrate from t0 (== the instance's time) to t0 + h with the simulator's default method
- * (dopri5, bdf once stiff), handling time events inside the step. */
+ * (dopri5, bdf once stiff), handling time and state events inside the step like the
+ * simulator (events.c). When the model calls terminate() the step ends there (f->t, and
+ * f->model_terminated is set; the glue reports it). */
 int mdlc_fmu_do_step(mdlc_fmu *f, const char *fn, double t0, double h);
 
 /* ---- derivatives */

@@ -30,11 +30,13 @@ typedef struct {
     const int *rowind;  /* nnz */
     double *J;          /* the Jacobian values (see above) */
     /* band storage: element (i, j) of the permuted M at lu[i*w + j - i + kl],
-     * w = 2*kl + ku + 1 (the upper band grows by kl through row swaps) */
+     * w = 2*kl + ku + 1 (the upper band grows by kl through row swaps); after
+     * the factorization, U's off-diagonal entries are divided by their row's pivot */
     int kl, ku, w;
     int *perm;          /* new index -> old index (band), NULL when dense or the identity */
     double *lmul;       /* band: the multipliers of elimination step k at lmul[k*max(kl,1)..] */
     double *dinv;       /* band: 1/pivot of each row */
+    int fill;           /* band: U's upper bandwidth after the row swaps (ku .. kl + ku) */
     int *pos;           /* band: storage position of each pattern entry */
     double *lu;         /* the factors */
     int *piv;           /* pivot rows */

@@ -111,8 +111,10 @@ typedef struct mdlc_model {
     /* n_zero_crossings texts "relation at file:line:col" for messages */
     const char *const *zero_crossing_text;
     /* g[k], k < n_zero_crossings, at (t, x); v must be consistent with
-     * (t, x) (evaluate was called there). An event is due when some g[k]
-     * changes sign (or reaches 0 from nonzero). */
+     * (t, x) (evaluate was called there). An event is due when some g[k] is
+     * nonzero with the other sign than at the last event; g == 0 counts as
+     * no side (the runtime waits for the sign; see mdlc_events.h), so the
+     * event's relations are evaluated where g is strictly past zero. */
     int (*zero_crossings)(double t, const double *x, const double *p, const double *v, double *g);
     /* The event iteration at t (v consistent with (t, x)): relations take
      * their values at t, when-clauses fire, discrete variables and pre()

@@ -59,6 +59,10 @@ struct mdlc_solver {
      * detected) and the time of the switch (NAN when none) */
     const char *current_method;
     double switch_time;
+    /* advance returns after every accepted step (s->t <= tout; with
+     * exact_tout no method steps past tout): the event search (events.c)
+     * checks the zero crossings step by step */
+    int one_step;
 };
 
 /* What --stats prints; see mdlc_solver_get_stats. */
@@ -68,6 +72,9 @@ typedef struct {
     double switch_time; /* auto: when it switched to bdf; NAN when it did not */
     double cpu_time;    /* mdlc_sim_run: CPU seconds in initialization and integration,
                            output excluded (0 from mdlc_solver_get_stats) */
+    /* mdlc_sim_run: events handled (0 from mdlc_solver_get_stats); an event
+     * that is both counts in both */
+    long state_events, time_events, step_events;
 } mdlc_solver_stats;
 
 extern const mdlc_solver_ops mdlc_rk4_ops;
@@ -87,6 +94,11 @@ int mdlc_solver_init(mdlc_solver *s, const mdlc_solver_ops *ops, const mdlc_mode
                      const double *p, double *x, double *v, double t0, double h, double tol);
 int mdlc_solver_advance(mdlc_solver *s, double tout);
 void mdlc_solver_free(mdlc_solver *s);
+/* Start the method afresh at (t, s->x) after an event (free + init: no
+ * history across the discontinuity, the first step chosen anew; fixed-step
+ * methods keep their step). Counters, options and auto's current method are
+ * kept, so --stats totals span the restarts. MDLC_OK or MDLC_ERROR. */
+int mdlc_solver_restart(mdlc_solver *s, double t);
 /* Copy the counters (valid also after a failed advance). */
 void mdlc_solver_get_stats(const mdlc_solver *s, mdlc_solver_stats *out);
 

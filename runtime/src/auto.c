@@ -9,7 +9,8 @@
  * a model usually stays so (fast modes do not go away), and bdf is accurate
  * on non-stiff stretches too, only more expensive per step. Counters add
  * up over both methods; s->current_method and s->switch_time tell which
- * method is running and since when.
+ * method is running and since when. A restart after an event stays with
+ * the method in use.
  */
 #include <math.h>
 #include <stdlib.h>
@@ -43,13 +44,16 @@ static int auto_init(mdlc_solver *s)
         mdlc_report(MDLC_ERROR, "auto: out of memory");
         return MDLC_ERROR;
     }
-    int st = mdlc_solver_init(&w->inner, &mdlc_dopri5_ops, s->model, s->p, s->x, s->v, s->t,
-                              s->h, s->tol);
+    /* a restart after an event (mdlc_solver_restart) keeps the method found stiff */
+    w->stiff = !isnan(s->switch_time);
+    int st = mdlc_solver_init(&w->inner, w->stiff ? &mdlc_bdf_ops : &mdlc_dopri5_ops, s->model,
+                              s->p, s->x, s->v, s->t, s->h, s->tol);
     s->n_fevals += w->inner.n_fevals;
     if (st != MDLC_OK)
         return st;
-    mdlc_dopri5_detect_stiffness(&w->inner);
-    s->current_method = "dopri5";
+    if (!w->stiff)
+        mdlc_dopri5_detect_stiffness(&w->inner);
+    s->current_method = w->inner.ops->name;
     return MDLC_OK;
 }
 
@@ -60,6 +64,7 @@ static int auto_advance(mdlc_solver *s, double tout)
         mdlc_solver before = w->inner;
         w->inner.max_steps = s->max_steps;
         w->inner.exact_tout = s->exact_tout;
+        w->inner.one_step = s->one_step;
         int st = w->inner.ops->advance(&w->inner, tout);
         pull_counters(s, &w->inner, &before);
         s->t = w->inner.t;
@@ -74,7 +79,7 @@ static int auto_advance(mdlc_solver *s, double tout)
         w->stiff = 1;
         s->current_method = "bdf";
         s->switch_time = t;
-        if (st != MDLC_OK)
+        if (st != MDLC_OK || s->one_step) /* one_step: the stiff step was accepted */
             return st;
     }
 }

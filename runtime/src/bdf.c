@@ -64,6 +64,10 @@
 #include <stdlib.h>
 #include <string.h>
 
+#if defined(__x86_64__) && defined(__SSE2__)
+#include <xmmintrin.h>
+#endif
+
 #include "implicit.h"
 #include "mdlc_report.h"
 #include "mdlc_solver.h"
@@ -98,6 +102,8 @@ typedef struct {
     long jac_age, lu_age;
     double crate;
     double nls_tol; /* Newton stops at this correction size (error-norm units) */
+    double dnorm;   /* ||d|| when the Newton iteration knows it, else -1 */
+    int pred_valid; /* ypred, psi and d = 0 are set for the current D, h and k */
     int raised;     /* the order was raised for the current step */
     int no_raise;   /* steps before the order may be raised again */
 } bdf_work;
@@ -110,11 +116,24 @@ static const double GAMMA[MAXORD + 2] = {0.0,
                                          1.5 + 1.0 / 3.0 + 0.25 + 0.2,
                                          1.5 + 1.0 / 3.0 + 0.25 + 0.2 + 1.0 / 6.0};
 
+/* the error weights for y (init; accept_differences makes them on each step) */
 static void set_weights(bdf_work *w, const double *y, double tol)
 {
     for (int i = 0; i < w->n; i++)
-        w->ewt[i] = 1.0 / (tol * fabs(y[i]) + tol * w->scale[i]);
+        w->ewt[i] = 1.0 / (tol * (fabs(y[i]) + w->scale[i]));
 }
+
+/* The per-state loops of every step, written out for each order K (a
+ * constant trip count lets the compiler unroll the short difference loops,
+ * which are most of the work per state). */
+#define FOR_EACH_ORDER(BODY)                                                                       \
+    switch (k) {                                                                                   \
+    case 1: BODY(1); break;                                                                        \
+    case 2: BODY(2); break;                                                                        \
+    case 3: BODY(3); break;                                                                        \
+    case 4: BODY(4); break;                                                                        \
+    default: BODY(5); break;                                                                       \
+    }
 
 /* Rewrite D_0..D_k for the step h*r (see the header). */
 static void rescale(bdf_work *w, double r)
@@ -138,20 +157,24 @@ static void rescale(bdf_work *w, double r)
             }
             M[i][j] = sum;
         }
-    double col[MAXORD + 1];
-    for (int q = 0; q < n; q++) {
-        double *row = w->D + (size_t)q * ND;
-        for (int j = 1; j <= k; j++)
-            col[j] = row[j];
-        for (int i = 1; i <= k; i++) { /* D'_0 = D_0 */
-            double sum = 0.0;
-            for (int j = 1; j <= k; j++)
-                sum += M[i][j] * col[j];
-            row[i] = sum;
-        }
+    /* M is upper triangular (the i-th difference of a polynomial of degree
+     * j < i vanishes; the computed entries there are rounding noise), so D'_i
+     * needs D_i..D_k only and the rows can be rewritten in place, ascending */
+#define RESCALE(K)                                                                                 \
+    for (int q = 0; q < n; q++) {                                                                  \
+        double *row = w->D + (size_t)q * ND;                                                       \
+        for (int i = 1; i <= (K); i++) { /* D'_0 = D_0 */                                          \
+            double sum = 0.0;                                                                      \
+            for (int j = i; j <= (K); j++)                                                         \
+                sum += M[i][j] * row[j];                                                           \
+            row[i] = sum;                                                                          \
+        }                                                                                          \
     }
+    FOR_EACH_ORDER(RESCALE)
+#undef RESCALE
     w->h *= r;
     w->n_equal = 0;
+    w->pred_valid = 0;
 }
 
 /* y(tn + s*h) from the differences */
@@ -265,6 +288,65 @@ static int bdf_init(mdlc_solver *s)
     return MDLC_OK;
 }
 
+/* predictor p = sum_{j<=k} D_j, psi = sum_{j<=k} g_j D_j / g_k, d = 0 */
+static void predict(bdf_work *w)
+{
+    int n = w->n, k = w->k;
+    double ginv = 1.0 / GAMMA[k];
+#define PREDICT(K)                                                                                 \
+    for (int i = 0; i < n; i++) {                                                                  \
+        const double *row = w->D + (size_t)i * ND;                                                 \
+        double pred = row[0], psi = 0.0;                                                           \
+        for (int j = 1; j <= (K); j++) {                                                           \
+            pred += row[j];                                                                        \
+            psi += GAMMA[j] * row[j];                                                              \
+        }                                                                                          \
+        w->ypred[i] = pred;                                                                        \
+        w->psi[i] = psi * ginv;                                                                    \
+        w->d[i] = 0.0;                                                                             \
+    }
+    FOR_EACH_ORDER(PREDICT)
+#undef PREDICT
+}
+
+/* The accepted step's differences: D_{k+2} = d - D_{k+1}, D_{k+1} = d, then
+ * D_j += D_{j+1} downwards. The same pass (D is the largest array, and a big
+ * model's evaluation evicts it from the cache between steps) returns the
+ * squared weighted sums of the new D_k and D_{k+2} (the order selection's
+ * error estimates, in the step's weights), sets the weights for the new y_n,
+ * and makes the predictor of the next step for the same h and k (predict's
+ * work; rescale invalidates it). */
+static void accept_differences(bdf_work *w, double tol, double *sum_k, double *sum_k2)
+{
+    int n = w->n, k = w->k;
+    double sk = 0.0, sk2 = 0.0, ginv = 1.0 / GAMMA[k];
+#define ACCEPT(K)                                                                                  \
+    for (int i = 0; i < n; i++) {                                                                  \
+        double *row = w->D + (size_t)i * ND, di = w->d[i], ew = w->ewt[i];                         \
+        double top = di - row[(K) + 1];                                                            \
+        row[(K) + 2] = top;                                                                        \
+        row[(K) + 1] = di;                                                                         \
+        for (int j = (K); j >= 0; j--)                                                             \
+            row[j] += row[j + 1];                                                                  \
+        sk += (row[K] * ew) * (row[K] * ew);                                                       \
+        sk2 += (top * ew) * (top * ew);                                                            \
+        w->ewt[i] = 1.0 / (tol * (fabs(row[0]) + w->scale[i]));                                    \
+        double pred = row[0], psi = 0.0;                                                           \
+        for (int j = 1; j <= (K); j++) {                                                           \
+            pred += row[j];                                                                        \
+            psi += GAMMA[j] * row[j];                                                              \
+        }                                                                                          \
+        w->ypred[i] = pred;                                                                        \
+        w->psi[i] = psi * ginv;                                                                    \
+        w->d[i] = 0.0;                                                                             \
+    }
+    FOR_EACH_ORDER(ACCEPT)
+#undef ACCEPT
+    *sum_k = sk;
+    *sum_k2 = sk2;
+    w->pred_valid = 1;
+}
+
 /* The Newton iteration for the step tn -> tn + h; fills w->d. MDLC_OK
  * converged, MDLC_DISCARD no convergence (or the model discarded),
  * MDLC_ERROR the model failed. */
@@ -272,18 +354,10 @@ static int newton(mdlc_solver *s, bdf_work *w)
 {
     int n = w->n, k = w->k;
     double t1 = w->tn + w->h, c = w->h / GAMMA[k];
-    double ginv = 1.0 / GAMMA[k];
-    for (int i = 0; i < n; i++) {
-        const double *row = w->D + (size_t)i * ND;
-        double pred = row[0], psi = 0.0;
-        for (int j = 1; j <= k; j++) {
-            pred += row[j];
-            psi += GAMMA[j] * row[j];
-        }
-        w->ypred[i] = pred;
-        w->psi[i] = psi * ginv;
-        w->d[i] = 0.0;
-    }
+    if (!w->pred_valid)
+        predict(w);
+    w->pred_valid = 0; /* d is overwritten below */
+    w->dnorm = -1.0;
     int have_f = 0, st;
     if (!w->jac_valid || w->jac_age >= JAC_MAX_AGE) {
         st = mdlc_solver_eval(s, t1, w->ypred, w->f);
@@ -302,7 +376,8 @@ static int newton(mdlc_solver *s, bdf_work *w)
     if (w->c_lu == 0.0 || fabs(c / w->c_lu - 1.0) > DGMAX || w->lu_age >= LU_MAX_AGE) {
         s->n_lu++;
         w->lu_age = 0;
-        w->crate = 1.0;
+        /* crate is kept: new factors for the same J (or a fresher one) iterate at
+         * least as well; only a failed iteration resets it (below) */
         if (mdlc_linsys_factor(&w->jac.ls, c) != 0) {
             w->c_lu = 0.0;
             mdlc_report(MDLC_DISCARD, "bdf: the iteration matrix is singular at t=%.15g", t1);
@@ -310,7 +385,11 @@ static int newton(mdlc_solver *s, bdf_work *w)
         }
         w->c_lu = c;
     }
-    double scale = c == w->c_lu ? 1.0 : 2.0 / (1.0 + c / w->c_lu);
+    double g = c / w->c_lu, scale = c == w->c_lu ? 1.0 : 2.0 / (1.0 + g);
+    /* factors for c_lu != c contract the error of a linear problem by at most
+     * |g-1|/(g+1), g = c/c_lu, in every mode (the scale makes the non-stiff and
+     * the stiff limit equal): a floor for the carried rate */
+    double rate_floor = fabs(g - 1.0) / (g + 1.0);
     double dn_prev = 0.0;
     for (int m = 0; m < MAX_NEWTON; m++) {
         if (!(m == 0 && have_f)) {
@@ -330,25 +409,31 @@ static int newton(mdlc_solver *s, bdf_work *w)
         }
         double dn = mdlc_wrms(n, w->del, w->ewt);
         if (!isfinite(dn)) {
+            w->crate = 1.0;
             mdlc_report(MDLC_DISCARD, "bdf: the Newton iteration produced a non-finite value at "
                                       "t=%.15g", t1);
             return MDLC_DISCARD;
         }
         if (m > 0)
             w->crate = fmax(0.3 * w->crate, dn / dn_prev);
-        if (dn * fmin(1.0, w->crate) <= w->nls_tol || dn == 0.0)
+        if (dn * fmin(1.0, fmax(w->crate, rate_floor)) <= w->nls_tol || dn == 0.0) {
+            if (m == 0)
+                w->dnorm = dn; /* d = del */
             return MDLC_OK;
+        }
         if (m > 0 && dn > 2.0 * dn_prev)
             break;
         dn_prev = dn;
     }
+    w->crate = 1.0; /* no rate to trust for the retry */
     mdlc_report(MDLC_DISCARD, "bdf: the Newton iteration did not converge at t=%.15g (h=%g)", t1,
                 w->h);
     return MDLC_DISCARD;
 }
 
-/* Order and step for the next step after an accepted one (see the header). */
-static void select_step(bdf_work *w, double err)
+/* Order and step for the next step after an accepted one (see the header);
+ * sum_k, sum_k2: the squared weighted sums of D_k and D_{k+2}. */
+static void select_step(bdf_work *w, double err, double sum_k, double sum_k2)
 {
     int k = w->k;
     if (w->n_equal < k + 1)
@@ -356,11 +441,11 @@ static void select_step(bdf_work *w, double err)
     double fac_k = pow(BIAS_K * err + 1e-300, -1.0 / (k + 1));
     double fac_lo = 0.0, fac_hi = 0.0;
     if (k > 1) {
-        double e = BIAS_LO * norm_diff(w, k, NULL) / k;
+        double e = BIAS_LO * sqrt(sum_k / w->n) / k;
         fac_lo = pow(e + 1e-300, -1.0 / k);
     }
     if (k < MAXORD && w->no_raise == 0) {
-        double e = BIAS_HI * norm_diff(w, k + 2, NULL) / (k + 2);
+        double e = BIAS_HI * sqrt(sum_k2 / w->n) / (k + 2);
         fac_hi = pow(e + 1e-300, -1.0 / (k + 2));
     }
     int new_k = k;
@@ -389,7 +474,7 @@ static int bdf_advance(mdlc_solver *s, double tout)
     while (w->tn < tout) {
         double hmin = mdlc_solver_hmin(w->tn);
         int landing = 0;
-        if (s->exact_tout && w->tn + w->h >= tout - 1e-12 * fabs(tout)) {
+        if ((s->exact_tout || s->one_step) && w->tn + w->h >= tout - 1e-12 * fabs(tout)) {
             rescale(w, (tout - w->tn) / w->h);
             landing = 1;
         }
@@ -399,8 +484,6 @@ static int bdf_advance(mdlc_solver *s, double tout)
             return mdlc_solver_fail(w->tn, "bdf: more than %ld steps in one output interval",
                                     s->max_steps);
         }
-        current_state(w, w->tmp);
-        set_weights(w, w->tmp, s->tol);
         w->jac_fresh = 0;
         int st, refactored = 0, rejac = 0;
         for (;;) {
@@ -436,7 +519,7 @@ static int bdf_advance(mdlc_solver *s, double tout)
             continue;
         }
         conv_fails = 0;
-        double err = mdlc_wrms(n, w->d, w->ewt) / (w->k + 1);
+        double err = (w->dnorm >= 0.0 ? w->dnorm : mdlc_wrms(n, w->d, w->ewt)) / (w->k + 1);
         if (!(err <= 1.0)) {
             s->n_rejected++;
             fails++;
@@ -463,14 +546,8 @@ static int bdf_advance(mdlc_solver *s, double tout)
             continue;
         }
         /* accept: update the differences */
-        int k = w->k;
-        for (int i = 0; i < n; i++) {
-            double *row = w->D + (size_t)i * ND, di = w->d[i];
-            row[k + 2] = di - row[k + 1];
-            row[k + 1] = di;
-            for (int j = k; j >= 0; j--)
-                row[j] += row[j + 1];
-        }
+        double sum_k, sum_k2;
+        accept_differences(w, s->tol, &sum_k, &sum_k2);
         w->tn = landing ? tout : w->tn + w->h;
         w->n_equal++;
         w->jac_age++;
@@ -480,8 +557,14 @@ static int bdf_advance(mdlc_solver *s, double tout)
         if (w->no_raise > 0)
             w->no_raise--;
         if (fails == 0)
-            select_step(w, err);
+            select_step(w, err, sum_k, sum_k2);
         fails = 0;
+        if (s->one_step) { /* return after each accepted step, never past tout */
+            current_state(w, s->x);
+            s->t = w->tn;
+            s->h = w->h;
+            return MDLC_OK;
+        }
     }
     if (w->tn == tout)
         current_state(w, s->x);
@@ -492,4 +575,22 @@ static int bdf_advance(mdlc_solver *s, double tout)
     return MDLC_OK;
 }
 
-const mdlc_solver_ops mdlc_bdf_ops = {"bdf", 0, bdf_init, bdf_advance, bdf_free};
+/* Subnormal numbers flushed to zero while bdf runs (restored on return):
+ * a stiff chain's far states, and the Newton corrections and LU solves on
+ * them, decay geometrically into the subnormal range, where every operation
+ * costs ~100 cycles (5000-section ladder: 25% of the run). Values that small
+ * are far below any absolute tolerance. */
+static int bdf_advance_flushed(mdlc_solver *s, double tout)
+{
+#if defined(__x86_64__) && defined(__SSE2__)
+    unsigned int csr = _mm_getcsr();
+    _mm_setcsr(csr | 0x8040); /* FTZ | DAZ */
+    int st = bdf_advance(s, tout);
+    _mm_setcsr(csr);
+    return st;
+#else
+    return bdf_advance(s, tout);
+#endif
+}
+
+const mdlc_solver_ops mdlc_bdf_ops = {"bdf", 0, bdf_init, bdf_advance_flushed, bdf_free};

@@ -59,8 +59,11 @@ static void print_help(const mdlc_model *m, const char *prog)
            "  --stats             print the solver's counters to stderr at the end\n"
            "  --list-vars         list variables and parameters, then exit\n"
            "  --help              show this help, then exit\n\n"
-           "Options also take the form --name=value. Exit status: 0 success,\n"
-           "1 bad command line or parameter, 2 the simulation failed.\n",
+           "Options also take the form --name=value. Exit status: 0 success (also\n"
+           "when the model calls terminate()), 1 bad command line or parameter, 2 the\n"
+           "simulation failed (also a failed assert or an event storm); the CSV keeps\n"
+           "the rows written before. At an event the CSV has two rows at its time:\n"
+           "the values just before it, then those after it.\n",
            prog, m->name, m->start_time, m->stop_time, m->interval, m->tolerance, m->name);
 }
 
@@ -193,6 +196,9 @@ static void print_stats(const mdlc_solver_stats *st)
     fprintf(stderr, "  Newton iterations     %ld\n", st->newton);
     fprintf(stderr, "  Newton failures       %ld\n", st->newton_fails);
     fprintf(stderr, "  LU factorizations     %ld\n", st->lu);
+    fprintf(stderr, "  state events          %ld\n", st->state_events);
+    fprintf(stderr, "  time events           %ld\n", st->time_events);
+    fprintf(stderr, "  step events           %ld\n", st->step_events);
     fprintf(stderr, "  CPU time              %.6f s (initialization and integration, output excluded)\n",
             st->cpu_time);
 }

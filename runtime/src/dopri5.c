@@ -8,7 +8,8 @@
  * (no growth right after a rejection). A discarded or non-finite trial stage
  * rejects the step and halves h. Steps are clipped to land on tout exactly;
  * a step shortened only for that keeps the previously proposed size for
- * the next step. The first step size comes from Hairer's heuristic.
+ * the next step. The first step size comes from Hairer's heuristic. With
+ * s->one_step, advance returns after each accepted step.
  * Return codes: see mdlc_solver.h.
  */
 #include <math.h>
@@ -211,6 +212,8 @@ static int dp_advance(mdlc_solver *s, double tout)
         s->n_steps++;
         if (stiff)
             return MDLC_WARNING;
+        if (s->one_step)
+            return MDLC_OK;
     }
     return MDLC_OK;
 }

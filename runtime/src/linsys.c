@@ -285,9 +285,39 @@ void mdlc_linsys_free(mdlc_linsys *L)
 
 #define AB(i, j) lu[(size_t)(i) * w + (j) - (i) + kl]
 
+/* Tridiagonal M (kl = ku = 1) while partial pivoting would not swap (|pivot|
+ * >= |subdiagonal|, e.g. M diagonally dominant): the same factors as
+ * band_factor without its general loops. Returns 0, -1 singular, or 1 when a
+ * row swap is needed (lu is then half-eliminated: the caller re-assembles M). */
+static int tridiagonal_factor(mdlc_linsys *L)
+{
+    int n = L->n;
+    double *lu = L->lu; /* row i: (i, i-1), (i, i), (i, i+1), fill */
+    for (int k = 0; k < n; k++) {
+        double *row = lu + (size_t)4 * k, p = row[1];
+        double b = k + 1 < n ? row[4] : 0.0;
+        if (fabs(b) > fabs(p))
+            return 1;
+        if (!(fabs(p) >= PIVOT_MIN))
+            return -1;
+        double inv = 1.0 / p;
+        L->piv[k] = k;
+        L->dinv[k] = inv;
+        if (k + 1 < n) {
+            double l = b * inv;
+            L->lmul[k] = l;
+            row[4] = 0.0;
+            row[5] -= l * row[2];
+        }
+        row[2] *= inv; /* U divided by the pivot, as band_factor leaves it */
+    }
+    L->fill = 1;
+    return 0;
+}
+
 static int band_factor(mdlc_linsys *L)
 {
-    int n = L->n, kl = L->kl, ku = L->ku, w = L->w, *piv = L->piv;
+    int n = L->n, kl = L->kl, ku = L->ku, w = L->w, *piv = L->piv, fill = ku;
     double *lu = L->lu;
     for (int k = 0; k < n; k++) {
         int imax = k + kl < n - 1 ? k + kl : n - 1, jmax = k + kl + ku < n - 1 ? k + kl + ku : n - 1;
@@ -301,12 +331,14 @@ static int band_factor(mdlc_linsys *L)
         piv[k] = p;
         if (!(big >= PIVOT_MIN))
             return -1;
-        if (p != k)
+        if (p != k) {
             for (int j = k; j <= jmax; j++) {
                 double t = AB(k, j);
                 AB(k, j) = AB(p, j);
                 AB(p, j) = t;
             }
+            fill = kl + ku; /* a swap may fill row k up to column k + kl + ku */
+        }
         double inv = 1.0 / AB(k, k), *lk = L->lmul + (size_t)k * (kl > 0 ? kl : 1);
         L->dinv[k] = inv; /* the solve multiplies: no division on its critical path */
         for (int i = k + 1; i <= imax; i++) {
@@ -318,39 +350,63 @@ static int band_factor(mdlc_linsys *L)
                     AB(i, j) -= l * AB(k, j);
         }
     }
+    /* U's rows divided by their pivots (after the elimination, which needs them
+     * unscaled): back substitution is then one multiply-subtract per entry */
+    for (int i = 0; i < n; i++)
+        for (int d = 1; d <= kl + ku && i + d < n; d++)
+            AB(i, i + d) *= L->dinv[i];
+    L->fill = fill;
     return 0;
 }
 
+/* The solve is a chain of dependent operations (row k+1 waits for row k), so
+ * it is latency-bound: the tridiagonal case without row swaps (every ladder or
+ * chain whose M is diagonally dominant) has its own loops with one
+ * multiply-subtract on the chain per row and sweep. */
 static void band_solve(const mdlc_linsys *L, double *b)
 {
-    int n = L->n, kl = L->kl, ku = L->ku, w = L->w, ls = kl > 0 ? kl : 1;
+    int n = L->n, kl = L->kl, w = L->w, ls = kl > 0 ? kl : 1, fill = L->fill;
     const int *piv = L->piv, *perm = L->perm;
     const double *lu = L->lu, *lmul = L->lmul, *dinv = L->dinv;
     double *y = perm ? L->tmp : b;
     if (perm)
         for (int i = 0; i < n; i++)
             y[i] = b[perm[i]];
-    for (int k = 0; k < n; k++) {
-        int p = piv[k], m = n - 1 - k < kl ? n - 1 - k : kl;
-        if (p != k) {
-            double t = y[k];
-            y[k] = y[p];
-            y[p] = t;
+    if (kl == 1 && fill == 1) { /* tridiagonal, no swaps: lu row i = (., a_ii, u_i/p_i, .) */
+        double prev = y[0];
+        for (int k = 1; k < n; k++) {
+            prev = y[k] - lmul[k - 1] * prev;
+            y[k] = prev;
         }
-        double yk = y[k];
-        const double *lk = lmul + (size_t)k * ls;
-        double *yi = y + k + 1;
-        for (int i = 0; i < m; i++)
-            yi[i] -= lk[i] * yk;
-    }
-    for (int i = n - 1; i >= 0; i--) {
-        int m = n - 1 - i < kl + ku ? n - 1 - i : kl + ku;
-        const double *row = lu + (size_t)i * w + kl; /* row[d] = (i, i + d) */
-        const double *yi = y + i;
-        double sum = yi[0];
-        for (int d = 1; d <= m; d++)
-            sum -= row[d] * yi[d];
-        y[i] = sum * dinv[i];
+        double next = y[n - 1] * dinv[n - 1];
+        y[n - 1] = next;
+        for (int i = n - 2; i >= 0; i--) {
+            next = y[i] * dinv[i] - lu[(size_t)i * w + kl + 1] * next;
+            y[i] = next;
+        }
+    } else {
+        for (int k = 0; k < n; k++) {
+            int p = piv[k], m = n - 1 - k < kl ? n - 1 - k : kl;
+            if (p != k) {
+                double t = y[k];
+                y[k] = y[p];
+                y[p] = t;
+            }
+            double yk = y[k];
+            const double *lk = lmul + (size_t)k * ls;
+            double *yi = y + k + 1;
+            for (int i = 0; i < m; i++)
+                yi[i] -= lk[i] * yk;
+        }
+        for (int i = n - 1; i >= 0; i--) {
+            int m = n - 1 - i < fill ? n - 1 - i : fill;
+            const double *row = lu + (size_t)i * w + kl; /* row[d] = (i, i + d) / pivot */
+            const double *yi = y + i;
+            double sum = yi[0] * dinv[i];
+            for (int d = m; d >= 1; d--) /* y[i+1] last: it was computed last */
+                sum -= row[d] * yi[d];
+            y[i] = sum;
+        }
     }
     if (perm)
         for (int i = 0; i < n; i++)
@@ -366,12 +422,18 @@ int mdlc_linsys_factor(mdlc_linsys *L, double c)
     int n = L->n;
     double *lu = L->lu;
     if (L->kind == MDLC_LINSYS_BAND) {
-        memset(lu, 0, (size_t)n * L->w * sizeof *lu);
-        for (int q = 0; q < L->nnz; q++)
-            lu[L->pos[q]] = -c * L->J[q];
-        for (int i = 0; i < n; i++)
-            lu[(size_t)i * L->w + L->kl] += 1.0;
-        return band_factor(L);
+        for (int attempt = 0;; attempt++) {
+            memset(lu, 0, (size_t)n * L->w * sizeof *lu);
+            for (int q = 0; q < L->nnz; q++)
+                lu[L->pos[q]] = -c * L->J[q];
+            for (int i = 0; i < n; i++)
+                lu[(size_t)i * L->w + L->kl] += 1.0;
+            if (attempt > 0 || L->kl != 1 || L->ku != 1)
+                return band_factor(L);
+            int st = tridiagonal_factor(L);
+            if (st <= 0)
+                return st;
+        }
     }
     if (L->nnz) {
         memset(lu, 0, (size_t)n * n * sizeof *lu);

@@ -5,7 +5,8 @@
  * tout exactly (a remainder within 1e-9*h is folded into the previous step).
  * When a trial stage is discarded by the model (or is not finite), that step
  * is retried with half the size until it succeeds or falls below
- * mdlc_solver_hmin(t); then the normal step size is used again.
+ * mdlc_solver_hmin(t); then the normal step size is used again. With
+ * s->one_step, advance returns after each step.
  * Return codes: see mdlc_solver.h.
  */
 #include <stdlib.h>
@@ -81,6 +82,8 @@ static int rk4_advance(mdlc_solver *s, double tout)
         memcpy(s->x, xn, (size_t)n * sizeof *xn);
         s->t = last ? tout : s->t + h;
         s->n_steps++;
+        if (s->one_step)
+            return MDLC_OK;
         if (++steps > s->max_steps)
             return mdlc_solver_fail(s->t, "rk4: more than %ld steps in one output interval",
                                     s->max_steps);

@@ -1,18 +1,25 @@
 /*
  * simulate.c - the simulation loop (see mdlc_sim.h).
  *
- * bind_parameters, initialize(t0), evaluate(t0) so v is consistent, row at
- * t0; then for every further output time: advance the solver to it exactly,
- * evaluate there, write the row. A progress line is drawn on stderr when it
- * is a terminal and the run is not quiet.
+ * bind_parameters, initialize(t0), evaluate(t0), the initialization event
+ * (event_update with initial=1), row at t0; then for every further output
+ * time: advance to it with the event search (events.c) and write the row.
+ * At an event before (or at) the output time: a row with the left limit,
+ * the event iteration, a row with the values after it, a solver restart;
+ * an event at an output time stands for that time's row (no third row);
+ * an event whose iteration changed nothing (x, v, flags) writes no rows.
+ * terminate() stops after the event's rows (success). A progress line is
+ * drawn on stderr when it is a terminal and the run is not quiet.
  */
 #define _POSIX_C_SOURCE 200112L
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
+#include <string.h>
 #include <time.h>
 #include <unistd.h>
 
+#include "mdlc_events.h"
 #include "mdlc_report.h"
 #include "mdlc_sim.h"
 
@@ -68,18 +75,38 @@ static int check_row(const mdlc_model *m, double t, const double *v)
     return MDLC_OK;
 }
 
+/* Write the row (t, v) when it is finite; the time spent goes to *c_out. */
+static int write_row(const mdlc_model *m, mdlc_csv *out, double t, const double *v,
+                     clock_t *c_out)
+{
+    if (check_row(m, t, v) != MDLC_OK)
+        return MDLC_ERROR;
+    clock_t c1 = clock();
+    int st = out ? mdlc_csv_write_row(out, t, v) : MDLC_OK;
+    *c_out += clock() - c1;
+    return st;
+}
+
+static void terminated(double t)
+{
+    mdlc_report(MDLC_OK, "the model called terminate() at t=%.15g: the simulation stops there", t);
+}
+
 int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc_csv *out)
 {
-    int ns = m->n_states, st = MDLC_ERROR;
+    int ns = m->n_states, st = MDLC_ERROR, flags = 0, found;
+    int n_work = m->n_work > m->n_vars ? m->n_work : m->n_vars;
     int show = !o->quiet && isatty(fileno(stderr)), pct = -1;
     double t = o->start_time;
     double h = o->solver->fixed_step ? (o->step > 0 ? o->step : o->interval) : 0.0;
     long n_out = mdlc_sim_output_count(o);
     double *x = calloc((size_t)ns + 1, sizeof *x), *dx = calloc((size_t)ns + 1, sizeof *dx);
-    double *v = calloc((size_t)m->n_vars + 1, sizeof *v);
+    double *v = calloc((size_t)n_work + 1, sizeof *v);
+    double *before = calloc((size_t)(n_work + ns) + 1, sizeof *before); /* x, v at the event */
     mdlc_solver s = {0};
-    clock_t c0 = clock(), c_out = 0, c1;
-    if (!x || !dx || !v) {
+    mdlc_events ev = {0};
+    clock_t c0 = clock(), c_out = 0;
+    if (!x || !dx || !v || !before) {
         mdlc_report(MDLC_ERROR, "out of memory");
         goto done;
     }
@@ -96,30 +123,58 @@ int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc
         mdlc_solver_fail(t, "model evaluation failed");
         goto done;
     }
-    if (check_row(m, t, v) != MDLC_OK)
+    if (mdlc_events_init(&ev, m, p, x, v) != MDLC_OK)
         goto done;
-    c1 = clock();
-    if (out && mdlc_csv_write_row(out, t, v) != MDLC_OK)
+    /* the initialization event: one row at the start time, the values after it */
+    if (mdlc_events_handle(&ev, t, 1, &flags) != MDLC_OK)
         goto done;
-    c_out += clock() - c1;
+    if (write_row(m, out, t, v, &c_out) != MDLC_OK)
+        goto done;
+    if (flags & MDLC_EVENT_TERMINATE) {
+        terminated(t);
+        st = MDLC_OK;
+        goto done;
+    }
     if (mdlc_solver_init(&s, o->solver, m, p, x, v, t, h, o->tolerance) != MDLC_OK)
         goto done;
-    for (long k = 1; k < n_out; k++) {
-        t = mdlc_sim_output_time(o, k);
+    for (long k = 1; k < n_out;) {
+        double tout = mdlc_sim_output_time(o, k);
         s.exact_tout = k + 1 == n_out;
-        if (mdlc_solver_advance(&s, t) != MDLC_OK)
+        if (mdlc_events_advance(&ev, &s, tout, &found) != MDLC_OK)
             goto done;
-        mdlc_report_clear();
-        if (m->evaluate(t, x, p, v, dx) >= MDLC_DISCARD) {
-            mdlc_solver_fail(t, "model evaluation failed");
-            goto done;
+        t = s.t;
+        if (!found) { /* v is consistent with (tout, x) */
+            if (write_row(m, out, t, v, &c_out) != MDLC_OK)
+                goto done;
+            k++;
+        } else { /* rows at the event: the left limit, then the values after it */
+            memcpy(before, x, (size_t)ns * sizeof *x);
+            memcpy(before + ns, v, (size_t)n_work * sizeof *v);
+            if (mdlc_events_handle(&ev, t, 0, &flags) != MDLC_OK) {
+                write_row(m, out, t, before + ns, &c_out);
+                goto done;
+            }
+            /* an event that changed nothing (a g leaving exactly 0, e.g. `time < 0` at
+             * the start) leaves no rows */
+            int changed = flags != 0 || memcmp(before, x, (size_t)ns * sizeof *x) != 0 ||
+                          memcmp(before + ns, v, (size_t)n_work * sizeof *v) != 0;
+            if (changed && (write_row(m, out, t, before + ns, &c_out) != MDLC_OK ||
+                            write_row(m, out, t, v, &c_out) != MDLC_OK))
+                goto done;
+            if (!changed && t >= tout - 1e-10 * fmax(1.0, fabs(tout)) &&
+                write_row(m, out, t, v, &c_out) != MDLC_OK) /* the output row itself */
+                goto done;
+            /* an event at an output point: its two rows stand for the output row */
+            if (t >= tout - 1e-10 * fmax(1.0, fabs(tout)))
+                k++;
+            if (flags & MDLC_EVENT_TERMINATE) {
+                terminated(t);
+                st = MDLC_OK;
+                goto done;
+            }
+            if (mdlc_solver_restart(&s, t) != MDLC_OK)
+                goto done;
         }
-        if (check_row(m, t, v) != MDLC_OK)
-            goto done;
-        c1 = clock();
-        if (out && mdlc_csv_write_row(out, t, v) != MDLC_OK)
-            goto done;
-        c_out += clock() - c1;
         if (show)
             pct = progress(o, t, pct);
     }
@@ -133,10 +188,14 @@ done:
     if (o->stats) {
         mdlc_solver_get_stats(&s, o->stats);
         o->stats->cpu_time = (double)(clock() - c0 - c_out) / CLOCKS_PER_SEC;
+        o->stats->state_events = ev.state_events;
+        o->stats->time_events = ev.time_events;
     }
     mdlc_solver_free(&s);
+    mdlc_events_free(&ev);
     free(x);
     free(dx);
     free(v);
+    free(before);
     return st;
 }

@@ -57,6 +57,18 @@ void mdlc_solver_free(mdlc_solver *s)
     s->work = NULL;
 }
 
+int mdlc_solver_restart(mdlc_solver *s, double t)
+{
+    mdlc_solver old = *s;
+    mdlc_solver_free(s);
+    *s = old; /* options and counters */
+    s->work = NULL;
+    s->t = t;
+    if (!s->ops->fixed_step)
+        s->h = 0.0; /* automatic first step */
+    return s->ops->init(s);
+}
+
 void mdlc_solver_get_stats(const mdlc_solver *s, mdlc_solver_stats *out)
 {
     out->steps = s->n_steps;
@@ -69,6 +81,7 @@ void mdlc_solver_get_stats(const mdlc_solver *s, mdlc_solver_stats *out)
     out->method = s->current_method ? s->current_method : (s->ops ? s->ops->name : "");
     out->switch_time = s->switch_time;
     out->cpu_time = 0.0;
+    out->state_events = out->time_events = out->step_events = 0;
 }
 
 int mdlc_solver_eval(mdlc_solver *s, double t, const double *x, double *dx)

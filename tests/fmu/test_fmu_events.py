@@ -1,8 +1,8 @@
-"""The event paths of the FMU core, with a hand-written model (tests/fmu/events/model.c:
-the language has no events yet, the glue already has the hooks): time events in
-co-simulation (inside DoStep) and model exchange (nextEventTime), and a state event
-through an event indicator in model exchange (fmpy's CVODE root finding). Truth: the
-piecewise exponential solution."""
+"""The event paths of the FMU core, with a hand-written model (tests/fmu/events/model.c,
+the mdlc_model.h event interface): time events in co-simulation (inside DoStep) and
+model exchange (nextEventTime), and a state event through an event indicator in model
+exchange (fmpy's CVODE root finding) and inside co-simulation steps (the runtime's own
+root finding, events.c). Truth: the piecewise exponential solution."""
 from __future__ import annotations
 
 import math
@@ -97,3 +97,21 @@ def test_state_events_in_model_exchange(tmp_path):
     x = np.asarray(res["x"])
     assert np.min(x) > 0.49 and np.max(x) <= 1.0 + 1e-9  # reset at 0.5, to 1
     assert peak_relative(x, exact(t, True)) < 1e-5
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_state_events_in_co_simulation(fmi, tmp_path):
+    """DoStep locates the reset x = 0.5 inside the step (steps of 0.07 s are much longer
+    than the root tolerance), like the simulator does."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+    fmu = _build(tmp_path, fmi, True, ("cs",))
+    assert validate_fmu(str(fmu)) == []
+    res = simulate_fmu(str(fmu), fmi_type="CoSimulation", output_interval=0.07,
+                       output=["x"])
+    t = np.asarray(res["time"])
+    x = np.asarray(res["x"])
+    assert len(t) > 20
+    assert np.min(x) > 0.49 and np.max(x) <= 1.0 + 1e-9
+    # the model's tolerance is 1e-8; the located event times move x by about that
+    assert peak_relative(x, exact(t, True)) < 1e-6

@@ -123,6 +123,19 @@ class Integrated(Analytic):
 
 
 @dataclass(frozen=True)
+class Hybrid(Analytic):
+    """A closed-form solution between events, with its own event times
+    (tests/golden/hybrid.py): fn(t) -> (times, {signal: values}), where times are the
+    result's times plus each truth event twice (left and right limits), so the tube
+    spans every jump of the truth as it spans the result's."""
+    kind: str = "piecewise analytic"
+
+    def reference(self, result: Result, path: Path) -> Result:
+        times, signals = self.fn(np.asarray(result.time, dtype=float))
+        return Result.from_arrays(times, dict(signals), path=f"{self.kind}: {self.description}")
+
+
+@dataclass(frozen=True)
 class SecondSolver(Truth):
     """The same example simulated again with `flags` (another method or step)."""
     flags: tuple[str, ...]
@@ -184,6 +197,11 @@ class Case:
 
 # --------------------------------------------------------------------------- truths
 
+def _hybrid(name: str):
+    from golden import hybrid
+    return getattr(hybrid, name)
+
+
 def _rlc(t):
     return {"C.v": analytic.rlc_exact(t), "L.i": analytic.rlc_current_exact(t)}
 
@@ -243,6 +261,11 @@ REGISTRY: dict[str, Case] = {
     "Rotational/First": Case(
         ("damper.phi_rel", "damper.w_rel", "inertia3.phi", "inertia3.w"), MSLReference("First")),
     "Thermal/TwoMasses": Case(("mass1.T", "mass2.T"), MSLReference("TwoMasses")),
+    "Electrical/DCPM_Start": Case(("dcpm.la.i", "loadInertia.phi", "loadInertia.w"),
+                                  MSLReference("DCPM_Start")),
+    "Blocks/PID_Controller": Case(
+        ("PI.I.y", "inertia1.phi", "inertia1.w", "integrator.y", "spring.phi_rel", "spring.w_rel"),
+        MSLReference("PID_Controller")),
     # examples of our own: hand-derived equations of motion, solved exactly
     "Thermal/HeatedResistor": Case(
         ("body.T", "resistor.LossPower", "resistor.v", "cooling.Q_flow"),
@@ -298,5 +321,27 @@ REGISTRY: dict[str, Case] = {
         ("pitchA.phi", "pitchA.w", "yawA.phi", "yawA.w"),
         SecondSolver(("--solver", "rk4", "--step", "1e-5"),
                      "fixed-step RK4, h = 1e-5, against the default adaptive solver")),
+    # the event examples: closed forms between events, events located by formula or brentq
+    "Events/BouncingBall": Case(
+        ("h", "v", "impacts"),
+        Hybrid(lambda t: _hybrid("bouncing_ball_exact")(t),
+               "free-fall parabolas; impact k+1 at t_k + 2 e^k v1/g; rests once |v| < vRest")),
+    "Events/HalfWaveRectifier": Case(
+        ("C.v", "D.i", "D.v", "load.i"),
+        Hybrid(lambda t: _hybrid("half_wave_rectifier_exact")(t),
+               "C vC' = G (vs - vC) - vC/R per diode state in closed form, switchings by brentq",
+               rel=1e-5)),
+    "Events/SampledDCMotor": Case(
+        ("J.phi", "J.w", "L.i", "controller.y", "limiter.y"),
+        Hybrid(lambda t: _hybrid("sampled_dc_motor_exact")(t),
+               "the plant's matrix exponential between 1 ms samples, the PD law in Python")),
+    "Events/SampledDCMotorC": Case(
+        ("J.phi", "J.w", "L.i", "controller.y", "limiter.y"),
+        Hybrid(lambda t: _hybrid("sampled_dc_motor_exact")(t),
+               "the plant's matrix exponential between 1 ms samples, the PD law in Python")),
+    "Events/MassOnEndStop": Case(
+        ("mass.s", "mass.v", "stop.f", "stop.contact"),
+        Hybrid(lambda t: _hybrid("mass_on_end_stop_exact")(t),
+               "m a = F + f(s, v) of the gap law by hand, DOP853 at rtol 1e-12 piece by piece "
+               "between the force law's switches", kind="SciPy integration")),
 }
-

@@ -47,12 +47,20 @@ build "$here/test_solvers.c" "$out/decay.o" "$out/oscillator.o" "$out/loop.o" "$
 "$out/test_solvers" "$out" 2>"$out/test_solvers.err" &&
     ! grep -qE 'runtime error:|Sanitizer' "$out/test_solvers.err" && ok ||
     { cat "$out/test_solvers.err" >&2; fail test_solvers; }
+for m in ball sampled twocross; do
+    build -Dmdlc_generated_model=${m}_model -c "$here/models/$m.c" -o "$out/${m}_model.o"
+done
+build "$here/test_events.c" "$out/ball_model.o" "$out/sampled_model.o" "$out/twocross_model.o" \
+    "$lib" -lm -o "$out/test_events"
+"$out/test_events" "$out" 2>"$out/test_events.err" &&
+    ! grep -qE 'runtime error:|Sanitizer' "$out/test_events.err" && ok ||
+    { cat "$out/test_events.err" >&2; fail test_events; }
 "$out/test_stiff" 2>"$out/test_stiff.err" &&
     ! grep -qE 'runtime error:|Sanitizer' "$out/test_stiff.err" && ok ||
     { cat "$out/test_stiff.err" >&2; fail test_stiff; }
 
 # ---------------------------------------------------------------- CLI tests
-for m in decay loop fail; do
+for m in decay loop fail ball sampled; do
     build "$here/models/$m.c" "$lib" -lm -o "$out/$m"
 done
 
@@ -200,6 +208,34 @@ has stderr "state 'x'"
 has stderr "step size too small"
 sim 2 fail --param t_fail=-1 --output fail0.csv
 lines fail0.csv 1
+
+# events: the CLI side (exit status, messages, --stats); the numbers are in test_events.c
+sim 0 ball --quiet --output ball.csv --stats
+has stderr "state events          "
+has stderr "time events           0"
+sim 0 decay --stats --output decay_stats.csv
+has stderr "state events          0"
+sim 2 ball --stop-time 10 --output storm.csv
+has stderr "event storm at t=4.06"
+has stderr "the zero crossing involved: h < 0 at ball.mdl:3:10"
+has stderr "keeps the results up to t=4.06"
+sim 0 ball --param n_stop=2 --output stop.csv
+has stderr "terminate: enough bounces"
+has stderr "terminate() at t=1.17"
+near stop.csv 6 2 0
+sim 2 ball --param n_assert=1 --output assert.csv
+has stderr "assertion bounces < n_assert failed"
+near assert.csv 1 0.451523640986 1e-9
+sim 2 ball --param h_min=0.9 --output assert1.csv
+lines assert1.csv 3
+sim 2 ball --param h_min=1 --output assert0.csv
+has stderr "assertion h > h_min failed at t=0"
+lines assert0.csv 1
+sim 0 sampled --param period=0.001 --stop-time 10 --interval 1 --stats --output khz.csv
+has stderr "time events           10000"
+lines khz.csv 20002
+sim 0 ball --help
+has stdout "terminate()"
 
 echo "runtime tests${label:+ ($label)}: $checks passed, $fails failed"
 [ "$fails" -eq 0 ]

@@ -88,6 +88,52 @@ static void test_linsys(int n, int half, int scramble, int want_band)
     free(b2);
 }
 
+/* Tridiagonal J (a chain): with M = I - c*J diagonally dominant the band LU
+ * needs no row swaps (the solve's fast path, fill == 1); with a weak diagonal
+ * it swaps (fill 2). Either way the residual |M x - b| must vanish. */
+static void test_tridiagonal(int n, double diag, double off, int want_fill)
+{
+    int *colptr = malloc((n + 1) * sizeof(int)), *rowind = malloc(3 * n * sizeof(int));
+    int q = 0;
+    for (int j = 0; j < n; j++) {
+        colptr[j] = q;
+        for (int i = j - 1; i <= j + 1; i++)
+            if (i >= 0 && i < n)
+                rowind[q++] = i;
+    }
+    colptr[n] = q;
+    mdlc_linsys L;
+    CHECK(mdlc_linsys_init(&L, n, q, colptr, rowind) == 0);
+    CHECK(L.kind == MDLC_LINSYS_BAND && L.kl == 1 && L.ku == 1 && L.perm == NULL);
+    for (int j = 0; j < n; j++)
+        for (int k = colptr[j]; k < colptr[j + 1]; k++)
+            L.J[k] = rowind[k] == j ? diag * (1 + 0.3 * rnd()) : off * (1 + 0.3 * rnd());
+    double c = 0.7, *b = malloc(n * sizeof(double)), *x = malloc(n * sizeof(double));
+    CHECK(mdlc_linsys_factor(&L, c) == 0);
+    CHECK(L.fill == want_fill);
+    for (int i = 0; i < n; i++)
+        b[i] = x[i] = rnd();
+    mdlc_linsys_solve(&L, x);
+    double worst = 0;
+    for (int i = 0; i < n; i++) { /* (M x)_i = x_i - c * sum_j J_ij x_j */
+        double mx = x[i];
+        for (int j = i - 1; j <= i + 1; j++) {
+            if (j < 0 || j >= n)
+                continue;
+            for (int k = colptr[j]; k < colptr[j + 1]; k++)
+                if (rowind[k] == i)
+                    mx -= c * L.J[k] * x[j];
+        }
+        worst = fmax(worst, fabs(mx - b[i]));
+    }
+    CHECK(worst < 1e-12);
+    mdlc_linsys_free(&L);
+    free(colptr);
+    free(rowind);
+    free(b);
+    free(x);
+}
+
 static void test_singular(void)
 {
     /* J = I/c makes M = I - c J = 0 */
@@ -261,6 +307,8 @@ int main(void)
     test_linsys(200, 3, 1, 1);
     test_linsys(7, 1, 0, 0);   /* small: dense */
     test_linsys(100, 40, 1, 0); /* too wide: dense */
+    test_tridiagonal(300, -2.0, 1.0, 1); /* a diffusion chain: no swaps */
+    test_tridiagonal(300, 0.01, 3.0, 2);  /* weak diagonal: row swaps */
     test_singular();
     test_rcm();
     test_heat();

@@ -49,12 +49,15 @@ def _after(t, t0):
 
 
 def test_sources(r):
-    t = r.time
-    assert close(r["const.y"], 2.5 + 0 * t)
-    assert close(r["step.y"], np.where(t < 0.5, 1, 4))
-    assert close(r["sine.y"], 0.5 + np.where(t < 0.2, 0, 2 * np.sin(2 * np.pi * 1.5 * (t - 0.2)
-                                                                  + 0.3)))
-    assert close(r["ramp.y"], -1 + 4 * np.clip((t - 0.5) / 1, 0, 1))
+    # the switching instants are events (two CSV rows, just before and after,
+    # within the root-finding tolerance): compare the other rows
+    keep = (np.abs(r.time - 0.5) > 1e-9) & (np.abs(r.time - 0.2) > 1e-9)
+    t = r.time[keep]
+    assert close(r["const.y"][keep], 2.5 + 0 * t)
+    assert close(r["step.y"][keep], np.where(t < 0.5, 1, 4))
+    assert close(r["sine.y"][keep], 0.5 + np.where(t < 0.2, 0, 2 * np.sin(
+        2 * np.pi * 1.5 * (t - 0.2) + 0.3)))
+    assert close(r["ramp.y"][keep], -1 + 4 * np.clip((t - 0.5) / 1, 0, 1))
 
 
 def test_math_blocks(r):

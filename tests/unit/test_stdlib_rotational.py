@@ -106,8 +106,10 @@ def test_ideal_gear_with_moving_support(r):
 
 
 def test_torque_step(r):
-    tau = np.where(r.time < 0.5, 0.5, 2.5)
-    assert close(r["step.flange.tau"], -tau)
+    # the step at 0.5 is an event (two CSV rows within the root-finding tolerance)
+    keep = np.abs(r.time - 0.5) > 1e-9
+    tau = np.where(r.time[keep] < 0.5, 0.5, 2.5)
+    assert close(r["step.flange.tau"][keep], -tau)
 
 
 def test_constant_torque(r):

@@ -831,8 +831,8 @@ def test_equation_without_equals():
     assert error("model A\nequation\n  x + 1;\nend A;") == (3, 8, "unexpected ';'; expected '='")
 
 
-@pytest.mark.parametrize("word", ["model", "end", "equation", "der", "initial", "reference",
-                                  "branches", "each", "flow"])
+@pytest.mark.parametrize("word", ["model", "end", "equation", "der", "initial",
+                                  "branches", "each", "flow", "algorithm", "while"])
 def test_keywords_are_reserved(word):
     line, col, msg = error(f"model A\n  Real {word};\nend A;")
     assert (line, col) == (2, 8)
@@ -871,10 +871,10 @@ def test_every_rule_has_a_transformer_method():
         assert getattr(syntax._ToAst, n).__doc__, f"{n} has no production docstring"
 
 
-def test_algorithm_sections_are_not_supported():
-    line, col, msg = error("model A\n  Real x;\nalgorithm\n  x := 1;\nend A;")
-    assert (line, col) == (3, 1)
-    assert "algorithm sections are not supported" in msg
+def test_statement_errors_are_positioned():
+    # `=` is an equation, not a statement
+    line, col, msg = error("model A\n  Real x;\nalgorithm\n  x = 1;\nend A;")
+    assert (line, col) == (4, 5) and msg.startswith("unexpected '='")
 
 
 def test_lexical_errors():

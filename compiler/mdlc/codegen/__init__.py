@@ -27,6 +27,8 @@ is always filled, structurally when there is a Newton block, and
 """
 from __future__ import annotations
 
+import json
+
 from ..ir.causal import CausalModel
 from . import ctarget
 from .render import TARGETS, render
@@ -39,4 +41,7 @@ def generate(model: CausalModel, target: str = "c") -> dict[str, str]:
     context = ctarget.context(model)
     files = {path: render(template, context) for path, template in TARGETS[target]}
     files["model_info.json"] = ctarget.info_json(context)
+    if context.get("build_info"):
+        # what external functions need to build (build.py, fmu.py): absolute paths
+        files["model_build.json"] = json.dumps(context["build_info"], indent=1) + "\n"
     return files

@@ -48,6 +48,13 @@ derived structurally (`structural_pattern`: which states each block's
 unknowns depend on, through every block), so the runtime's finite
 differences perturb groups of independent states together.
 
+Events (ir.events): the event memory follows the outputs in v
+(CausalModel.memory); memory slots and the when-assigned discrete variables
+are known inputs of every ODE kernel (and constants of the state Jacobian).
+`event_plan` builds the kernels of the event iteration: live relation values,
+zero-crossing functions (left - right), when-conditions, each branch's action
+values, assertion conditions and the samples' start/interval.
+
 Expressions are converted with an explicit stack and a memo keyed by node
 identity, so deep expressions (a 10 000-term sum) neither hit Python's
 recursion limit nor get converted twice.
@@ -61,8 +68,9 @@ from typing import Callable
 import casadi as ca
 
 from ..ir.causal import Block, CausalModel
+from ..ir.events import EventInfo, Sample
 from ..ir.expr import (BinOp, Call, Compare, Expr, If, Logic, Neg, Not, Num, Time, Var,
-                       children, depends_on_time, variables)
+                       children, depends_on_time, variables, walk)
 from ..ir.source import MdlcError
 from ..structure.tearing import Tearing, tear
 
@@ -122,7 +130,20 @@ class LoopStep:
     tearing: Tearing | None = None
 
 
-Step = ExplicitStep | LoopStep
+@dataclass(slots=True)
+class CallStep:
+    """A block `h = f(args)` with f a user function that stays a call
+    (functions.py): `arguments` writes the argument values into a[], then the C
+    code calls f (codegen/cfunctions.py) and stores the result in v[slot]."""
+
+    number: int
+    block: Block
+    func: str
+    slot: int
+    arguments: Kernel  # (t, v reads, p reads) -> a
+
+
+Step = ExplicitStep | LoopStep | CallStep
 
 
 @dataclass(slots=True)
@@ -250,8 +271,17 @@ class _Index:
         self.var: dict[tuple[str, int], int] = {
             (var.name, var.der): k for k, (var, _) in enumerate(model.outputs)}
         self.param: dict[str, int] = {fv.name: k for k, fv in enumerate(model.parameters)}
+        n_vars = len(model.outputs)
+        for k, name in enumerate(model.memory):  # event memory follows the outputs
+            self.var[(name, 0)] = n_vars + k
+        for k, (var, _) in enumerate(model.hidden):  # opaque call results follow the memory
+            self.var[(var.name, var.der)] = n_vars + len(model.memory) + k
         self.state_slots = [self.slot(Var(s.name, s.der)) for s in model.states]
         self.der_slots = [self.slot(Var(s.name, s.der + 1)) for s in model.states]
+        # what only events change: read by the ODE, computed by no block
+        info = model.events if isinstance(model.events, EventInfo) else None
+        self.known_slots = [n_vars + k for k in range(len(model.memory))] + \
+            ([self.slot(Var(n)) for n in info.when_assigned] if info is not None else [])
 
     def slot(self, var: Var) -> int:
         try:
@@ -358,6 +388,29 @@ def _symbolic_linear(scope: _Scope, block: Block, slots: list[int]) -> list[ca.S
 
 # ---------------------------------------------------------------- planning
 
+def _opaque_call(block: Block, functions: dict) -> Call | None:
+    """The call when the block is `h = f(args)` solved for h with f a user function;
+    a positioned error when a user function is called in any other kind of block."""
+    if not functions:
+        return None
+    sol = block.solution
+    if sol is not None and isinstance(sol, Call) and sol.func in functions \
+            and len(block.unknowns) == 1 \
+            and not any(isinstance(n, Call) and n.func in functions
+                        for a in sol.args for n in walk(a)):
+        return sol
+    exprs = [sol] if sol is not None else [e for eq in block.equations for e in (eq.lhs, eq.rhs)]
+    for e in exprs:
+        for n in walk(e):
+            if isinstance(n, Call) and n.func in functions:
+                span = next((eq.span for eq in block.equations if eq.span is not None), None)
+                raise MdlcError(f"the function '{n.func}' cannot be inlined (a while loop or "
+                                "external C) and its call is part of an algebraic loop or must "
+                                "be solved for one of its arguments; mdlc calls such functions "
+                                "only to compute their result explicitly", span)
+    return None
+
+
 def _block_kind(block: Block) -> str:
     if block.solution is not None:
         return "explicit"
@@ -372,7 +425,7 @@ class _Planner:
         self.index = index
         self.prefix = prefix  # 'ode' | 'init'
         self.strict = strict  # ODE: reading a not-yet-computed variable is a bug upstream
-        self.defined: set[int] = set(index.state_slots)
+        self.defined: set[int] = set(index.state_slots) | set(index.known_slots)
         self.steps: list[Step] = []
         self._scope: _Scope | None = None
         self._chunk: list[tuple[int, Block, str]] = []
@@ -386,6 +439,12 @@ class _Planner:
     def run(self, blocks: list[Block]) -> list[Step]:
         for number, block in enumerate(blocks, 1):
             slots = [self.index.slot(u) for u in block.unknowns]
+            call = _opaque_call(block, self.model.functions)
+            if call is not None:
+                self._flush()
+                self.steps.append(self._call(number, block, call, slots[0]))
+                self.defined.update(slots)
+                continue
             kind = _block_kind(block)
             if kind != "loop":
                 if self._scope is not None and any(s in self._scope.v_reads for s in slots):
@@ -409,6 +468,12 @@ class _Planner:
             self.defined.update(slots)
         self._flush()
         return self.steps
+
+    def _call(self, number: int, block: Block, call: Call, slot: int) -> CallStep:
+        scope = _Scope(self.index, self._check)
+        outputs = [(_dense(scope.convert(a)), Arg("a", (k,))) for k, a in enumerate(call.args)]
+        kernel = scope.kernel(f"{self.prefix}_call{number}_arguments", [], outputs)
+        return CallStep(number, block, call.func, slot, kernel)
 
     @staticmethod
     def _explicit_values(scope: _Scope, block: Block, slots: list[int],
@@ -569,6 +634,8 @@ def _jacobian_kernel(model: CausalModel, index: _Index, ode_steps: list[Step]
     n = len(model.states)
     if n == 0:
         return None, "the model has no states", None
+    if any(isinstance(step, CallStep) for step in ode_steps):
+        return None, "an ODE block calls an opaque function", structural_pattern(model, index)
     if any(isinstance(step, LoopStep) for step in ode_steps):
         return None, "an ODE block is solved by Newton iteration", structural_pattern(model, index)
     if n > SPARSE_JACOBIAN_MAX_STATES:
@@ -577,6 +644,9 @@ def _jacobian_kernel(model: CausalModel, index: _Index, ode_steps: list[Step]
     t = ca.SX.sym("t")
     x = ca.SX.sym("x", n)
     values: dict[int, ca.SX] = {slot: x[k] for k, slot in enumerate(index.state_slots)}
+    # event memory and when-assigned variables: constant between events
+    v_syms: dict[int, ca.SX] = {slot: ca.SX.sym(f"v{slot}") for slot in index.known_slots}
+    values.update(v_syms)
     p_syms: dict[int, ca.SX] = {}
     for step in ode_steps:
         assert isinstance(step, ExplicitStep)
@@ -608,6 +678,9 @@ def _jacobian_kernel(model: CausalModel, index: _Index, ode_steps: list[Step]
         return None, "d(dx)/dx is zero", None
     p_slots = sorted(p_syms)
     ins = [(t, Arg("t")), (x, Arg("x", tuple(range(n))))]
+    v_slots = [s for s in sorted(v_syms) if ca.depends_on(jac, v_syms[s])]
+    if v_slots:
+        ins.append((ca.vertcat(*(v_syms[s] for s in v_slots)), Arg("v", tuple(v_slots))))
     if p_slots:
         ins.append((ca.vertcat(*(p_syms[s] for s in p_slots)), Arg("p", tuple(p_slots))))
     f = ca.Function("jacobian_kernel", [sx for sx, _ in ins], [jac])
@@ -665,3 +738,61 @@ def plan(model: CausalModel) -> Plan:
     ode_steps = _Planner(model, index, "ode", strict=True).run(model.blocks)
     jacobian, note, pattern = _jacobian_kernel(model, index, ode_steps)
     return Plan(bind, start, init_steps, ode_steps, jacobian, note, computed, pattern)
+
+
+# ---------------------------------------------------------------- events
+
+@dataclass(slots=True)
+class EventPlan:
+    """The kernels of the event functions; each reads (t, v, p), v consistent.
+    None where the model has nothing of that kind."""
+
+    relations: Kernel | None  # -> rel[k]: the live value (0/1) of relation k
+    crossings: Kernel | None  # -> g[k]: left - right of relation k
+    conditions: Kernel | None  # -> c[b]: the condition of when-branch b
+    actions: list[Kernel | None]  # per branch: -> a[i], the values of its actions in order
+    assertions: Kernel | None  # -> ok[k]: the condition of assertion k
+    samples: Kernel | None  # -> s[2k], s[2k+1]: start and interval of sample k
+
+
+def _values_kernel(index: _Index, name: str, exprs: list[Expr], array: str,
+                   check: Callable[[int, Var], None] | None = None) -> Kernel | None:
+    if not exprs:
+        return None
+    scope = _Scope(index, check)
+    out = _dense(ca.vertcat(*(scope.convert(e) for e in exprs)))
+    return scope.kernel(name, [], [(out, Arg(array, tuple(range(len(exprs)))))])
+
+
+def _sample_exprs(samples: list[Sample]) -> list[Expr]:
+    out: list[Expr] = []
+    for smp in samples:
+        for part in (smp.start, smp.interval):
+            if depends_on_time(part):
+                raise MdlcError("sample(): start and interval must not depend on time", smp.span)
+            out.append(part)
+    return out
+
+
+def event_plan(model: CausalModel) -> EventPlan | None:
+    info = model.events
+    if not isinstance(info, EventInfo):
+        return None
+    index = _Index(model)
+    rel = info.relations
+    branches = [b for w in info.whens for b in w.branches]
+    actions = [_values_kernel(index, f"when{k}_actions_kernel",
+                              [a.value for a in b.actions if a.value is not None], "a")
+               for k, b in enumerate(branches)]
+    return EventPlan(
+        relations=_values_kernel(index, "relations_kernel",
+                                 [Compare(r.op, r.left, r.right) for r in rel], "rel"),
+        crossings=_values_kernel(index, "zero_crossings_kernel",
+                                 [BinOp("-", r.left, r.right) for r in rel], "g"),
+        conditions=_values_kernel(index, "when_conditions_kernel",
+                                  [b.condition for b in branches], "c"),
+        actions=actions,
+        assertions=_values_kernel(index, "assertions_kernel",
+                                  [a.condition for a in info.assertions], "ok"),
+        samples=_values_kernel(index, "samples_kernel", _sample_exprs(info.samples), "s",
+                               _parameters_only))

@@ -21,9 +21,11 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..ir.causal import Block, CausalModel
+from ..ir.events import INITIAL_MEMORY, TERMINAL_MEMORY, EventInfo, is_memory, pre_memory
 from ..ir.equations import Equation
-from ..ir.expr import Expr, Var, to_text
+from ..ir.expr import Compare, Expr, Var, substitute, to_text, variables
 from . import casadi_backend as cb
+from . import cfunctions
 from .cnames import Identifiers, truncate
 from .cprinter import kernel_signature, print_kernel, c_double
 
@@ -39,8 +41,14 @@ _CHUNK_PARAMS = [("double t", "t"), ("const double *p", "p"), ("double *v", "v")
 _LOOP_PARAMS = [("double t", "t"), ("const double *p", "p"), ("const double *v", "v"),
                 ("const double *z", "z")]
 _BIND_PARAMS = [("double *p", "p")]
-_JAC_PARAMS = [("double t", "t"), ("const double *p", "p"), ("const double *x", "x"),
-               ("double *J", "J")]
+_CALL_PARAMS = [("double t", "t"), ("const double *p", "p"), ("const double *v", "v"),
+                ("double *a", "a")]
+_JAC_PARAMS = [("double t", "t"), ("const double *p", "p"), ("const double *v", "v"),
+               ("const double *x", "x"), ("double *J", "J")]
+# event kernels: (t, p, v) -> one output array named after the kind
+_EVENT_PARAMS = [("double t", "t"), ("const double *p", "p"), ("const double *v", "v")]
+EVENT_MAX_ITERATIONS = 100  # passes of the event iteration before it is reported as a loop
+INIT_RELATION_ROUNDS = 10  # initialization reruns until the relations settle
 
 
 @dataclass(slots=True)
@@ -127,11 +135,35 @@ def _kernel_record(kernel: cb.Kernel, name: str, params: list[tuple[str, str]],
             "comments": comments, "body": body}
 
 
+def _call_step(step: cb.CallStep, total: int, init: bool, names: _Names,
+               kernels: list[dict[str, Any]], c_names: dict[str, str]) -> dict[str, Any]:
+    """An opaque function call: its arguments by a kernel into a[], then the C call."""
+    name = step.arguments.function.name()
+    n = len(step.arguments.outputs)
+    label = f"{'initial ' if init else ''}block {step.number}/{total}"
+    result = f"v[{names.var_ids[step.slot]}]"
+    if n == 0:
+        return {"comments": [f"{label}: call of {step.func}"],
+                "lines": [f"{result} = {c_names[step.func]}();"]}
+    kernels.append(_kernel_record(step.arguments, name, _CALL_PARAMS, names,
+                                  _block_comments(step.number, total, step.block, "explicit",
+                                                  init)
+                                  + [f"the arguments of {step.func}"]))
+    args = ", ".join(f"a[{k}]" for k in range(n))
+    return {"comments": [f"{label}: call of {step.func}"],
+            "lines": ["{", f"    double a[{n}];", f"    {name}(t, p, v, a);",
+                      f"    {result} = {c_names[step.func]}({args});", "}"]}
+
+
 def _steps(steps: list[cb.Step], total: int, init: bool, names: _Names,
-           kernels: list[dict[str, Any]], loops: list[dict[str, Any]]) -> list[dict[str, Any]]:
+           kernels: list[dict[str, Any]], loops: list[dict[str, Any]],
+           c_names: dict[str, str] | None = None) -> list[dict[str, Any]]:
     """Kernels and loop records for one block sequence; returns the calls in order."""
     calls = []
     for step in steps:
+        if isinstance(step, cb.CallStep):
+            calls.append(_call_step(step, total, init, names, kernels, c_names or {}))
+            continue
         if isinstance(step, cb.ExplicitStep):
             name = step.kernel.function.name()
             comments = []
@@ -246,7 +278,13 @@ def context(model: CausalModel) -> dict[str, Any]:
     kinds = cb.param_kinds(model)
     var_names = Identifiers("V_")
     param_names = Identifiers("P_")
-    names = _Names([var_names.c_identifier(var_name(v)) for v, _ in model.outputs],
+    memory_names = Identifiers("M_")
+    hidden_names = Identifiers("H_")
+    functions_c = cfunctions.emit(model.functions) if model.functions else None
+    c_names = functions_c.c_names if functions_c is not None else {}
+    names = _Names([var_names.c_identifier(var_name(v)) for v, _ in model.outputs]
+                   + [memory_names.c_identifier(m.lstrip("$")) for m in model.memory]
+                   + [hidden_names.c_identifier(var_name(v)) for v, _ in model.hidden],
                    [param_names.c_identifier(fv.name) for fv in model.parameters])
     index = {(v.name, v.der): k for k, (v, _) in enumerate(model.outputs)}
     state_slots = [index[(s.name, s.der)] for s in model.states]
@@ -264,11 +302,14 @@ def context(model: CausalModel) -> dict[str, Any]:
         kernels.append(_kernel_record(kernel, f"start_kernel{k}", _CHUNK_PARAMS, names,
                                       ["start values of the states; guesses for the others"]))
         start_calls.append(f"start_kernel{k}(t, p, v);")
-    init_calls = _steps(the_plan.init_steps, len(model.initial_blocks), True, names, kernels, loops)
-    ode_calls = _steps(the_plan.ode_steps, len(model.blocks), False, names, kernels, loops)
+    init_calls = _steps(the_plan.init_steps, len(model.initial_blocks), True, names, kernels, loops,
+                        c_names)
+    ode_calls = _steps(the_plan.ode_steps, len(model.blocks), False, names, kernels, loops,
+                       c_names)
     if the_plan.jacobian is not None:
         kernels.append(_kernel_record(the_plan.jacobian, "jacobian_kernel", _JAC_PARAMS, names,
                                       ["d(dx)/dx: the nonzeros, in the order of jac_rowind"]))
+    events = _events(model, names, index, kernels)
     n_states = len(model.states)
     pattern = the_plan.jac_pattern
     dense_jacobian = the_plan.jacobian is not None and n_states <= cb.JACOBIAN_MAX_STATES
@@ -290,6 +331,10 @@ def context(model: CausalModel) -> dict[str, Any]:
             else f"none ({the_plan.jacobian_note})" + (
                 f"; sparsity pattern: {len(pattern[1])} nonzeros" if pattern else "")),
     ]
+    if events is not None:
+        summary.append(f"events: {events['n_relations']} zero crossings, {events['n_samples']} "
+                       f"samples, {events['n_branches']} when-branches, "
+                       f"{events['n_assertions']} assertions; {len(model.memory)} memory slots")
     return {
         "summary": summary,
         "model_name": model.name,
@@ -297,7 +342,18 @@ def context(model: CausalModel) -> dict[str, Any]:
         "n_states": len(model.states),
         "n_vars": len(model.outputs),
         "n_params": len(model.parameters),
-        "var_enum": [{"ident": i, "index": k} for k, i in enumerate(names.var_ids)],
+        "var_enum": [{"ident": i, "index": k}
+                     for k, i in enumerate(names.var_ids[:len(model.outputs)])],
+        # opaque function calls (codegen/cfunctions.py): C text, result slots after the memory
+        "functions_c": functions_c.text if functions_c is not None else "",
+        "build_info": functions_c.build_info if functions_c is not None else {},
+        "hidden_enum": [{"ident": names.var_ids[n_slot], "index": n_slot, "name": var_name(v)}
+                        for n_slot, (v, _) in enumerate(model.hidden,
+                                                        len(model.outputs) + len(model.memory))],
+        "memory_enum": [{"ident": i, "index": len(model.outputs) + k, "name": m}
+                        for k, (i, m) in enumerate(zip(names.var_ids[len(model.outputs):],
+                                                       model.memory))],
+        "events": events,
         "param_enum": [{"ident": i, "index": k} for k, i in enumerate(names.param_ids)],
         # C forbids empty arrays: a placeholder row keeps the tables valid
         "vars": vars_ or [{"name": "", "unit": "", "description": ""}],
@@ -327,12 +383,13 @@ def context(model: CausalModel) -> dict[str, Any]:
         "state_nominal": _number_rows([_nominal(fv, s.der) for s in model.states
                                        for v, fv in [model.outputs[index[(s.name, s.der)]]]],
                                       c_double) or ["1.0"],
-        "info": _info(model, vars_, params, state_slots, der_slots, the_plan),
+        "info": _info(model, vars_, params, state_slots, der_slots, the_plan, events),
     }
 
 
 def _info(model: CausalModel, vars_: list[dict[str, str]], params: list[dict[str, Any]],
-          state_slots: list[int], der_slots: list[int], the_plan: cb.Plan) -> dict[str, Any]:
+          state_slots: list[int], der_slots: list[int], the_plan: cb.Plan,
+          events: dict[str, Any] | None = None) -> dict[str, Any]:
     """model_info.json: the tables of model.c for tools (names keep their dots)."""
     def number(x: float) -> float | None:
         return x if x == x and abs(x) != float("inf") else None
@@ -350,6 +407,10 @@ def _info(model: CausalModel, vars_: list[dict[str, str]], params: list[dict[str
         "jacobian": the_plan.jacobian is not None and len(model.states) <= cb.JACOBIAN_MAX_STATES,
         "jacobian_sparse": the_plan.jacobian is not None and the_plan.jac_pattern is not None,
         "jacobian_nonzeros": len(the_plan.jac_pattern[1]) if the_plan.jac_pattern else None,
+        # event memory follows the variables in v (n_work = n_vars + len(memory))
+        "n_work": len(model.outputs) + len(model.memory),
+        "memory": list(model.memory),
+        "zero_crossings": list(events["zero_crossing_texts"]) if events else [],
     }
 
 
@@ -357,3 +418,116 @@ def info_json(ctx: dict[str, Any]) -> str:
     info = dict(ctx["info"])
     info["guid"] = ctx["guid"]
     return json.dumps(info, indent=1, ensure_ascii=False) + "\n"
+
+
+def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int],
+            kernels: list[dict[str, Any]]) -> dict[str, Any] | None:
+    """The event functions' records (None: a model without events): the
+    kernels go to `kernels`, the tables and per-branch actions are returned."""
+    ev = cb.event_plan(model)
+    info = model.events
+    if ev is None or not isinstance(info, EventInfo):
+        return None
+    n_vars = len(model.outputs)
+    slot = {name: n_vars + k for k, name in enumerate(model.memory)}
+
+    def mem(name: str) -> str:
+        return names.var_ids[slot[name]]
+
+    def add(kernel: cb.Kernel | None, name: str, out: str, comment: str,
+            params: list[tuple[str, str]] = _EVENT_PARAMS) -> str | None:
+        if kernel is None:
+            return None
+        kernels.append(_kernel_record(kernel, name, params + [(f"double *{out}", out)],
+                                      names, [comment]))
+        return name
+    add(ev.relations, "relations_kernel", "rel", "the live value (0/1) of every relation")
+    add(ev.crossings, "zero_crossings_kernel", "g", "zero-crossing functions: left - right")
+    add(ev.conditions, "when_conditions_kernel", "c", "the condition of every when-branch")
+    add(ev.assertions, "assertions_kernel", "ok", "the condition of every assert()")
+    add(ev.samples, "samples_kernel", "s", "start and interval of every sample()",
+        _EVENT_PARAMS[:2])  # parameters only: no v
+    state_index = {s.name: k for k, s in enumerate(model.states) if s.der == 0}
+
+    clauses = []
+    branch_no = 0
+    max_values = 1
+    for clause in info.whens:
+        branches = []
+        for branch in clause.branches:
+            k = branch_no
+            branch_no += 1
+            kernel = add(ev.actions[k], f"when{k}_actions_kernel", "a",
+                         f"the values of when-branch {k}'s actions")
+            actions = []
+            value = 0
+            for action in branch.actions:
+                where = _span_text(action.span or branch.span or clause.span)
+                rec: dict[str, Any] = {"kind": action.kind, "where": where}
+                if action.value is not None:
+                    rec["value"] = f"a[{value}]"
+                    value += 1
+                if action.kind == "assign":
+                    rec["target"] = f"v[{names.var_ids[index[(action.target, 0)]]}]"
+                elif action.kind == "reinit":
+                    rec["target"] = f"x[{state_index[action.target]}]"
+                elif action.kind == "assert":
+                    rec["status"] = "MDLC_WARNING" if action.level == "warning" else "MDLC_ERROR"
+                rec["message"] = truncate(action.message, 500)
+                actions.append(rec)
+            max_values = max(max_values, value)
+            names_read = {v.name for v in variables(branch.condition)}
+            branches.append({
+                "index": k, "kernel": kernel, "actions": actions,
+                # at the initialization event only initial() (and sample instants at the
+                # start time) can make a when-condition fire
+                "at_initial": INITIAL_MEMORY in names_read
+                or any(n.startswith("$sample[") for n in names_read),
+                "text": truncate(_safe_text(_original_condition(branch.condition, info)), 200),
+            })
+        clauses.append({"branches": branches})
+    discrete = [n for n in info.pre_variables if (n, 0) in index
+                and model.outputs[index[(n, 0)]][1].variability == "discrete"]
+    pres = [{"memory": mem(pre_memory(n)), "var": names.var_ids[index[(n, 0)]]}
+            for n in info.pre_variables if (n, 0) in index]
+    return {
+        "n_relations": len(info.relations),
+        "n_samples": len(info.samples),
+        "n_branches": branch_no,
+        "n_assertions": len(info.assertions),
+        "max_values": max_values,
+        "has_values": any(b["kernel"] for c in clauses for b in c["branches"]),
+        "relation_slots": [mem(f"$rel[{k}]") for k in range(len(info.relations))],
+        "sample_slots": [mem(f"$sample[{k}]") for k in range(len(info.samples))],
+        "when_slots": [mem(f"$when[{k}]") for k in range(branch_no)],
+        "initial_slot": mem(INITIAL_MEMORY),
+        "terminal_slot": mem(TERMINAL_MEMORY),
+        "pres": pres,
+        "discrete": [{"var": names.var_ids[index[(n, 0)]],
+                      "pre": mem(pre_memory(n)), "name": n} for n in discrete],
+        "zero_crossing_texts": [truncate(f"{r.text} at {_span_text(r.span)}", 300)
+                                for r in info.relations],
+        "clauses": clauses,
+        "assertions": [{"index": k, "message": truncate(a.message, 500),
+                        "where": _span_text(a.span),
+                        "status": "MDLC_WARNING" if a.level == "warning" else "MDLC_ERROR"}
+                       for k, a in enumerate(info.assertions)],
+        "max_iterations": EVENT_MAX_ITERATIONS,
+        "init_rounds": INIT_RELATION_ROUNDS,
+    }
+
+
+def _original_condition(e: Expr, info: EventInfo) -> Expr:
+    """A when-condition with relation memory shown as the relation (for comments)."""
+    def back(v: Var) -> Expr | None:
+        if v.name.startswith("$rel[") and is_memory(v.name):
+            r = info.relations[int(v.name[5:-1])]
+            return Compare(r.op, r.left, r.right)
+        return None
+    return substitute(e, back)
+
+
+def _span_text(span) -> str:
+    if span is None or span.line <= 0:
+        return "<model>"
+    return f"{base_name(span.file)}:{span.line}:{span.col}"

@@ -265,6 +265,90 @@ class CallEquation:  # assert(...), reinit(...), terminate(...) as a statement
 Equation = Union[SimpleEquation, ConnectEquation, ForEquation, IfEquation, WhenEquation,
                  CallEquation]
 
+# ---------------------------------------------------------------- statements (algorithm sections)
+
+
+@dataclass(frozen=True, slots=True)
+class AssignStatement:  # target := value
+    target: NameRef
+    value: Expr
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class TupleAssignStatement:  # (a, , b) := f(x); an empty slot is None
+    targets: tuple[NameRef | None, ...]
+    call: Call
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class CallStatement:  # assert(...), terminate(...), reinit(...), f(x)
+    call: Call
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class IfStatement:  # if c then ... elseif c2 then ... else ... end if
+    branches: tuple[tuple[Expr, tuple["Statement", ...]], ...]
+    else_body: tuple["Statement", ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class ForStatement:  # for i in 1:N loop ... end for
+    indices: tuple[ForIndex, ...]
+    body: tuple["Statement", ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class WhileStatement:  # while c loop ... end while
+    condition: Expr
+    body: tuple["Statement", ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class WhenStatement:  # when c then ... elsewhen c2 then ... end when
+    branches: tuple[tuple[Expr, tuple["Statement", ...]], ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class BreakStatement:
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class ReturnStatement:
+    span: Span
+
+
+Statement = Union[AssignStatement, TupleAssignStatement, CallStatement, IfStatement,
+                  ForStatement, WhileStatement, WhenStatement, BreakStatement, ReturnStatement]
+
+
+@dataclass(frozen=True, slots=True)
+class Algorithm:
+    """One `algorithm` section: its statements run in order, as one block."""
+
+    statements: tuple[Statement, ...]
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class ExternalClause:
+    """`external "C" y = c_name(u, k) annotation(Library = "m");` of a function.
+    function is None when no call is written (then the defaults apply)."""
+
+    language: str  # 'C' when not written
+    output: NameRef | None
+    function: NameRef | None
+    args: tuple[Expr, ...]
+    annotation: Annotation | None
+    span: Span
+
 # ---------------------------------------------------------------- terminal graph
 
 
@@ -322,6 +406,9 @@ class ClassDef:
     kind_qualifier: str | None = None
     replaceable: bool = False  # `replaceable model W = Ideal constrainedby Partial`
     constrainedby: Constraint | None = None
+    algorithms: tuple[Algorithm, ...] = ()
+    initial_algorithms: tuple[Algorithm, ...] = ()
+    external: ExternalClause | None = None  # functions only
 
 
 @dataclass(frozen=True, slots=True)

@@ -17,7 +17,7 @@ from __future__ import annotations
 from . import ast
 
 __all__ = ["format_stored_definition", "format_class", "format_expr", "format_equation",
-           "format_modification", "format_name"]
+           "format_statement", "format_modification", "format_name"]
 
 _INDENT = "  "
 
@@ -241,6 +241,68 @@ def _equations(eqs, indent: int) -> list[str]:
     return out
 
 
+# ---------------------------------------------------------------- statements
+
+
+def format_statement(st: ast.Statement, indent: int = 0) -> str:
+    """One statement (with its ';'), nested bodies indented."""
+    return "\n".join(_statement(st, indent))
+
+
+def _statement(st: ast.Statement, indent: int) -> list[str]:
+    ind = _INDENT * indent
+    if isinstance(st, ast.AssignStatement):
+        return [f"{ind}{format_name(st.target)} := {format_expr(st.value)};"]
+    if isinstance(st, ast.TupleAssignStatement):
+        slots = ", ".join("" if t is None else format_name(t) for t in st.targets)
+        return [f"{ind}({slots}) := {format_name(st.call.func)}{_call_args(st.call)};"]
+    if isinstance(st, ast.CallStatement):
+        return [f"{ind}{format_name(st.call.func)}{_call_args(st.call)};"]
+    if isinstance(st, ast.BreakStatement):
+        return [f"{ind}break;"]
+    if isinstance(st, ast.ReturnStatement):
+        return [f"{ind}return;"]
+    if isinstance(st, ast.IfStatement):
+        out = []
+        for i, (cond, body) in enumerate(st.branches):
+            out.append(f"{ind}{'if' if i == 0 else 'elseif'} {format_expr(cond)} then")
+            out += _statements(body, indent + 1)
+        if st.else_body:
+            out.append(f"{ind}else")
+            out += _statements(st.else_body, indent + 1)
+        return out + [f"{ind}end if;"]
+    if isinstance(st, ast.ForStatement):
+        return ([f"{ind}for {_indices(st.indices)} loop"] + _statements(st.body, indent + 1)
+                + [f"{ind}end for;"])
+    if isinstance(st, ast.WhileStatement):
+        return ([f"{ind}while {format_expr(st.condition)} loop"]
+                + _statements(st.body, indent + 1) + [f"{ind}end while;"])
+    if isinstance(st, ast.WhenStatement):
+        out = []
+        for i, (cond, body) in enumerate(st.branches):
+            out.append(f"{ind}{'when' if i == 0 else 'elsewhen'} {format_expr(cond)} then")
+            out += _statements(body, indent + 1)
+        return out + [f"{ind}end when;"]
+    raise TypeError(f"not a statement: {st!r}")
+
+
+def _statements(sts, indent: int) -> list[str]:
+    out: list[str] = []
+    for st in sts:
+        out += _statement(st, indent)
+    return out
+
+
+def _external(x: ast.ExternalClause, indent: int) -> str:
+    text = f"{_INDENT * indent}external {format_string(x.language)}"
+    if x.function is not None:
+        text += " "
+        if x.output is not None:
+            text += f"{format_name(x.output)} = "
+        text += f"{format_name(x.function)}({', '.join(format_expr(a) for a in x.args)})"
+    return text + _annotation(x.annotation) + ";"
+
+
 def _branch(b: ast.Branch, indent: int) -> str:
     def term(t: ast.NameRef | None) -> str:
         return "reference" if t is None else format_name(t)
@@ -343,9 +405,17 @@ def _class(c: ast.ClassDef, indent: int) -> list[str]:
     if c.initial_equations:
         out.append(f"{ind}initial equation")
         out += _equations(c.initial_equations, indent + 1)
+    for alg in c.algorithms:
+        out.append(f"{ind}algorithm")
+        out += _statements(alg.statements, indent + 1)
+    for alg in c.initial_algorithms:
+        out.append(f"{ind}initial algorithm")
+        out += _statements(alg.statements, indent + 1)
     if c.branches:
         out.append(f"{ind}branches")
         out += [_branch(b, indent + 1) for b in c.branches]
+    if c.external is not None:
+        out.append(_external(c.external, indent))
     if c.annotation is not None:
         out.append(f"{inner}{_annotation(c.annotation).lstrip()};")
     out.append(f"{ind}end {c.name};")

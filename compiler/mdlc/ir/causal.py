@@ -67,3 +67,7 @@ class CausalModel:
     events: object | None = None
     memory: list[str] = field(default_factory=list)
     functions: dict = field(default_factory=dict)  # ir.functions.FlatFunction by name
+    # values the compiler introduced (FlatVariable.hidden: opaque function call
+    # results, see functions.py): computed by blocks like outputs, but no CSV
+    # columns; their slots follow the memory in v (n_vars + len(memory) + k)
+    hidden: list[tuple[Var, FlatVariable]] = field(default_factory=list)

@@ -88,12 +88,21 @@ FUNCTIONS: dict[str, int] = {
     "abs": 1, "sign": 1, "min": 2, "max": 2, "floor": 1, "ceil": 1,
 }
 
+# Event operators, kept as Call nodes from elaborate until the events stage
+# replaces them by event memory (see ir/events.py): name -> number of arguments.
+# pre(x) takes a Var; noEvent(e) marks e's relations as not generating events.
+EVENT_OPERATORS: dict[str, int] = {"pre": 1, "sample": 2, "initial": 0, "terminal": 0,
+                                   "noEvent": 1}
+
 _PYFUNC: dict[str, Callable[..., float]] = {
     "sin": math.sin, "cos": math.cos, "tan": math.tan, "asin": math.asin, "acos": math.acos,
     "atan": math.atan, "atan2": math.atan2, "sinh": math.sinh, "cosh": math.cosh,
     "tanh": math.tanh, "exp": math.exp, "log": math.log, "log10": math.log10,
     "sqrt": math.sqrt, "abs": abs, "sign": lambda a: float((a > 0) - (a < 0)),
     "min": min, "max": max, "floor": math.floor, "ceil": math.ceil,
+    # compile-time values (parameter expressions): no event is in progress
+    "noEvent": lambda a: a, "pre": lambda a: a, "initial": lambda: 0.0,
+    "terminal": lambda: 0.0,
 }
 
 
@@ -176,8 +185,10 @@ def substitute(e: Expr, mapping: Callable[[Var], Expr | None]) -> Expr:
     return e if new == kids else rebuild(e, new)
 
 
-def evaluate(e: Expr, lookup: Callable[[Var], float], time: float = 0.0) -> float:
-    """Numeric value of e (used for compile-time parameter evaluation)."""
+def evaluate(e: Expr, lookup: Callable[[Var], float], time: float = 0.0,
+             call: Callable[[str, list[float]], float] | None = None) -> float:
+    """Numeric value of e (used for compile-time parameter evaluation); `call`
+    evaluates calls of functions that are not builtins (user functions)."""
     if isinstance(e, Num):
         return e.value
     if isinstance(e, Var):
@@ -185,16 +196,19 @@ def evaluate(e: Expr, lookup: Callable[[Var], float], time: float = 0.0) -> floa
     if isinstance(e, Time):
         return time
     if isinstance(e, Neg):
-        return -evaluate(e.operand, lookup, time)
+        return -evaluate(e.operand, lookup, time, call)
     if isinstance(e, Not):
-        return float(not evaluate(e.operand, lookup, time))
+        return float(not evaluate(e.operand, lookup, time, call))
     if isinstance(e, If):
-        c = evaluate(e.cond, lookup, time)
-        return evaluate(e.then if c else e.orelse, lookup, time)
+        c = evaluate(e.cond, lookup, time, call)
+        return evaluate(e.then if c else e.orelse, lookup, time, call)
     if isinstance(e, Call):
-        return float(_PYFUNC[e.func](*(evaluate(a, lookup, time) for a in e.args)))
-    a = evaluate(e.left, lookup, time)  # type: ignore[union-attr]
-    b = evaluate(e.right, lookup, time)  # type: ignore[union-attr]
+        values = [evaluate(a, lookup, time, call) for a in e.args]
+        if e.func not in _PYFUNC and call is not None:
+            return float(call(e.func, values))
+        return float(_PYFUNC[e.func](*values))
+    a = evaluate(e.left, lookup, time, call)  # type: ignore[union-attr]
+    b = evaluate(e.right, lookup, time, call)  # type: ignore[union-attr]
     if isinstance(e, BinOp):
         if e.op == "+":
             return a + b
@@ -343,6 +357,10 @@ def time_derivative_with(e: Expr, is_constant: Callable[[Var], bool]) -> Expr:
         if db == ZERO:
             return mul(mul(b, BinOp("^", a, sub(b, ONE))), d(a))
         return mul(e, add(mul(db, Call("log", (a,))), BinOp("/", mul(b, d(a)), a)))
+    if isinstance(e, Call) and e.func in ("pre", "sample", "initial", "terminal"):
+        return ZERO  # piecewise constant: changes only at events
+    if isinstance(e, Call) and e.func == "noEvent":
+        return Call("noEvent", (d(e.args[0]),))
     if isinstance(e, Call):
         f, args = e.func, e.args
         x = args[0]

@@ -48,6 +48,9 @@ class FlatVariable:
     max: float | None = None
     is_connector_across: bool = False  # p.v of a physical terminal
     is_connector_through: bool = False  # p.i of a physical terminal
+    # a value the compiler introduced (the result of an opaque function call, see
+    # functions.py): solved like any variable, but not a CSV column or FMU variable
+    hidden: bool = False
 
 
 @dataclass(frozen=True, slots=True)

@@ -13,6 +13,14 @@ Steps, each on integer incidence lists (the helpers beside this module):
      (nonlinear scalars, algebraic loops) are left to Newton in codegen.
 The initialization problem (initial equations, fixed start values) is sorted
 the same way, with the non-fixed states as extra unknowns.
+
+Events (ir.events, from the events stage): the event memory ($rel[k],
+$pre(x), ...) and the discrete variables assigned by when-clauses are known
+inputs of the continuous part, like parameters for incidence and for
+differentiation (d/dt = 0), but they live in v: they are outputs (the
+when-assigned ones after the continuous unknowns) and CausalModel.memory
+lists the memory slots that follow the outputs. A discrete variable defined
+by an ordinary equation (`off = s < 0`) is an ordinary unknown.
 """
 from __future__ import annotations
 
@@ -21,6 +29,9 @@ from dataclasses import dataclass
 from ..ir import expr as fx
 from ..ir.causal import Block, CausalModel, State
 from ..ir.equations import Equation, Equations
+from ..ir.events import (INITIAL_MEMORY, TERMINAL_MEMORY, EventInfo, WhenAction, WhenBranch,
+                         WhenClause, is_memory, pre_memory, relation_memory, sample_memory,
+                         when_memory)
 from ..ir.flat import FlatVariable
 from ..ir.source import Diagnostic, MdlcError
 from .blt import block_lower_triangular
@@ -46,7 +57,13 @@ class _Indexed:
 
 def causalize(eqs: Equations) -> CausalModel:
     variables = eqs.variables
-    params = {n for n, v in variables.items() if v.variability != "continuous"}
+    info = eqs.flat.events if isinstance(eqs.flat.events, EventInfo) else None
+    memory = event_memory(info) if info is not None else []
+    when_assigned = list(info.when_assigned) if info is not None else []
+    # parameters, and what only events change: known to the continuous part
+    params = {n for n, v in variables.items() if v.variability in ("parameter", "constant")}
+    params |= set(when_assigned) | set(memory)
+    _check_when_assigned(eqs.equations, when_assigned, params)
     equations, aliases = _eliminate_aliases(eqs.equations, variables, params, eqs.state_priority)
     _check_unknown_names(equations, variables)
 
@@ -89,9 +106,11 @@ def causalize(eqs: Equations) -> CausalModel:
     # ---- states and unknowns
     present = {(v.name, v.der) for e in all_eqs for v in fx.variables(fx.sub(e.lhs, e.rhs))
                if v.name not in params}
-    # every continuous variable is an unknown, even one no equation mentions
+    # every continuous variable is an unknown, even one no equation mentions (and
+    # so is a discrete one that no when-clause assigns)
     present |= {(n, 0) for n, v in variables.items()
-                if v.variability == "continuous" and n not in aliases}
+                if v.variability in ("continuous", "discrete") and n not in aliases
+                and n not in params}
     for name, der in list(present):
         for k in range(der):
             present.add((name, k))
@@ -123,6 +142,8 @@ def causalize(eqs: Equations) -> CausalModel:
         emit(name, der + 1)
     for name, der in unknowns:
         emit(name, der)
+    for name in when_assigned:
+        emit(name, 0)
     alias_blocks = []
     for alias, (sign, rep) in aliases.items():
         value = fx.Var(rep) if sign > 0 else fx.neg(fx.Var(rep))
@@ -137,6 +158,9 @@ def causalize(eqs: Equations) -> CausalModel:
     model = CausalModel(name=eqs.flat.name, states=state_list, outputs=outputs,
                         parameters=_parameter_order(variables),
                         blocks=blocks, experiment=eqs.flat.experiment)
+    if info is not None:
+        model.events = _reinit_states(info, aliases, state_set, blocks, eqs)
+        model.memory = memory
     # every variable with fixed = true that is not a state gets `x = start` (MLS §8.6):
     # a dependent store, but also an algebraic one (spring.phi_rel(fixed = true) when
     # the inertias' angles are the states)
@@ -145,6 +169,86 @@ def causalize(eqs: Equations) -> CausalModel:
                        key=lambda n: pos.get(n, len(pos)))
     _initialization(model, eqs, all_eqs, unknowns, dependent, params, variables, aliases)
     return model
+
+
+# ============================================================ events
+
+def event_memory(info: EventInfo) -> list[str]:
+    """The memory slots in v order: relations, samples, when-branches, pre()
+    values, initial(), terminal()."""
+    n_branches = sum(len(w.branches) for w in info.whens)
+    return ([relation_memory(k) for k in range(len(info.relations))]
+            + [sample_memory(k) for k in range(len(info.samples))]
+            + [when_memory(k) for k in range(n_branches)]
+            + [pre_memory(n) for n in info.pre_variables]
+            + [INITIAL_MEMORY, TERMINAL_MEMORY])
+
+
+def _check_when_assigned(equations: list[Equation], when_assigned: list[str],
+                         known: set[str]) -> None:
+    """A variable a when-clause assigns must not also be defined by an equation:
+    an equation whose every variable is known (`d = 2*k` with d when-assigned)
+    has no unknown left to determine, the model is over-determined."""
+    assigned = set(when_assigned)
+    for eq in equations:
+        names = fx.variables(fx.sub(eq.lhs, eq.rhs))
+        mine = sorted(v.name for v in names if v.name in assigned)
+        if not mine:
+            continue
+        derivative = next((v.name for v in names if v.name in assigned and v.der), None)
+        if derivative is not None:
+            raise MdlcError(f"der({derivative}): {derivative} is a discrete variable (assigned "
+                            "in a when-clause), it has no derivative", eq.span)
+        if all(v.name in known for v in names):
+            raise MdlcError(f"{mine[0]} is assigned in a when-clause and also defined by this "
+                            "equation: the model is over-determined", eq.span,
+                            notes=(_describe(eq),))
+
+
+def _reinit_states(info: EventInfo, aliases: dict[str, tuple[int, str]],
+                   state_set: set[tuple[str, int]], blocks: list[Block],
+                   eqs: Equations) -> EventInfo:
+    """info with reinit targets mapped through alias elimination; every target
+    must be a state of the causal model."""
+    whens = []
+    for clause in info.whens:
+        branches = []
+        for branch in clause.branches:
+            actions = []
+            for action in branch.actions:
+                if action.kind == "reinit":
+                    action = _reinit_target(action, aliases, state_set, blocks, eqs,
+                                            action.span or branch.span or clause.span)
+                actions.append(action)
+            branches.append(WhenBranch(branch.condition, tuple(actions), branch.span))
+        whens.append(WhenClause(tuple(branches), clause.origin, clause.span))
+    return EventInfo(list(info.relations), list(info.samples), whens, list(info.assertions),
+                     list(info.when_assigned), list(info.pre_variables))
+
+
+def _reinit_target(action: WhenAction, aliases: dict[str, tuple[int, str]],
+                   state_set: set[tuple[str, int]], blocks: list[Block], eqs: Equations,
+                   span) -> WhenAction:
+    name, value = action.target, action.value
+    assert value is not None
+    if name in aliases:  # reinit(a, e) with a = sign*rep: rep jumps to sign*e
+        sign, name = aliases[name]
+        value = value if sign > 0 else fx.neg(value)
+    if (name, 0) in state_set:
+        return WhenAction("reinit", name, value, action.message, action.level, action.span)
+    how = "no equation gives its derivative"
+    for block in blocks:
+        if fx.Var(name) in block.unknowns:
+            how = "it is computed from " + "; ".join(
+                f"{fx.to_text(e.lhs)} = {fx.to_text(e.rhs)}" for e in block.equations[:3])
+            break
+    dependent = eqs.tree is not None and name in eqs.tree.dependent_stores
+    why = "the normal tree made it a dependent store" if dependent else \
+        "index reduction made it an algebraic variable"
+    target = action.target if action.target == name else f"{action.target} (= {name})"
+    raise MdlcError(f"reinit({action.target}): {target} is not a state here: {why}, {how}",
+                    span, notes=("reinit() can only change a state; reinitialize the state "
+                                 "it depends on instead",))
 
 
 def _selection_priorities(equations: list[Equation], constraints: list[int],
@@ -176,7 +280,7 @@ def _selection_priorities(equations: list[Equation], constraints: list[int],
         fv = variables.get(v.name)
         val = 0.0
         if fv is not None:
-            if fv.variability != "continuous":
+            if fv.variability in ("parameter", "constant"):
                 val = float(fv.value) if fv.value is not None else 0.0
             elif fv.start is not None:
                 try:
@@ -528,7 +632,7 @@ def _start(var: FlatVariable) -> fx.Expr:
 
 def _parameter_order(variables: dict[str, FlatVariable]) -> list[FlatVariable]:
     """Parameters with dependencies first (bindings are evaluated in this order)."""
-    params = {n: v for n, v in variables.items() if v.variability != "continuous"}
+    params = {n: v for n, v in variables.items() if v.variability in ("parameter", "constant")}
     order: list[FlatVariable] = []
     done: set[str] = set()
     for name in params:
@@ -555,7 +659,7 @@ def _parameter_order(variables: dict[str, FlatVariable]) -> list[FlatVariable]:
 def _check_unknown_names(equations: list[Equation], variables: dict[str, FlatVariable]) -> None:
     for e in equations:
         for v in fx.variables(fx.sub(e.lhs, e.rhs)):
-            if v.name not in variables:
+            if v.name not in variables and not is_memory(v.name):
                 raise MdlcError(f"'{v.name}' is not a variable of the model", e.span)
 
 

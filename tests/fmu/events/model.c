@@ -1,11 +1,11 @@
 /*
- * A hand-written model with events, for the FMU core's event paths (the language
- * has no events yet): x' = -k*x, x(0) = 1; a time event every `period` seconds adds
- * `kick` to x; with -DSTATE_EVENT also a state event: when x falls to 0.5 it is
- * reset to 1 (event indicator z = x - 0.5).
+ * A hand-written model with events, for the FMU core's event paths: x' = -k*x,
+ * x(0) = 1; a time event every `period` seconds adds `kick` to x; with -DSTATE_EVENT
+ * also a state event: when x falls to 0.5 it is reset to 1 (zero crossing / event
+ * indicator z = x - 0.5).
  *
  * v = {x, der(x)}, p = {k, period, kick}. fmu_model.c below these definitions is the
- * hand-written counterpart of the generated one, with the event hooks filled in.
+ * hand-written counterpart of the generated one.
  */
 #include <math.h>
 #include <stddef.h>
@@ -49,17 +49,7 @@ static int jacobian(double t, const double *x, const double *p, double *v, doubl
     return evaluate(t, x, p, v, dx);
 }
 
-const mdlc_model mdlc_generated_model = {
-    "Events", "{events-test-guid}", 1, 2, 3, vars, params, state_idx, der_idx,
-    0.0, 2.0, 0.07, 1e-8, bind, initialize, evaluate, jacobian,
-    0, NULL, NULL, NULL, NULL};
-
-/* ---------------------------------------------------------------- fmu_model.c */
-
-static const unsigned char ref_type[] = {0, 0, 0, 0, 0};
-static const unsigned char ref_access[] = {1, 1, 2, 2, 2};
-static const double state_nominal[] = {1.0};
-
+/* time events: the multiples of `period` after 0 */
 static int on_period(double t, const double *p)
 {
     double n = t / p[1];
@@ -73,39 +63,54 @@ static int next_time_event(double t, const double *p, double *t_event)
 }
 
 #ifdef STATE_EVENT
-static int event_indicators(double t, const double *x, const double *p, const double *v,
-                            double *z)
+static const char *const crossing_text[] = {"x < 0.5 at events/model.c"};
+static int zero_crossings(double t, const double *x, const double *p, const double *v, double *g)
 {
     (void)t;
     (void)p;
     (void)v;
-    z[0] = x[0] - 0.5;
+    g[0] = x[0] - 0.5;
     return MDLC_OK;
 }
+#define N_CROSSINGS 1
+#define CROSSING_TEXT crossing_text
+#define ZERO_CROSSINGS zero_crossings
+#else
+#define N_CROSSINGS 0
+#define CROSSING_TEXT NULL
+#define ZERO_CROSSINGS NULL
 #endif
 
-static int event_update(double t, double *x, const double *p, double *v, int *x_changed)
+static int event_update(double t, double *x, const double *p, double *v, int initial, int *flags)
 {
     double dx[1];
-    *x_changed = 0;
+    *flags = 0;
+    if (initial)
+        return evaluate(t, x, p, v, dx);
 #ifdef STATE_EVENT
     if (x[0] <= 0.5 + 1e-9) {
         x[0] = 1.0;
-        *x_changed = 1;
+        *flags |= MDLC_EVENT_STATES_CHANGED;
     }
 #endif
     if (on_period(t, p)) {
         x[0] += p[2];
-        *x_changed = 1;
+        *flags |= MDLC_EVENT_STATES_CHANGED;
     }
     return evaluate(t, x, p, v, dx);
 }
 
+const mdlc_model mdlc_generated_model = {
+    "Events", "{events-test-guid}", 1, 2, 3, vars, params, state_idx, der_idx,
+    0.0, 2.0, 0.07, 1e-8, bind, initialize, evaluate, jacobian,
+    0, NULL, NULL, NULL, NULL,
+    2, N_CROSSINGS, CROSSING_TEXT, ZERO_CROSSINGS, event_update, next_time_event, NULL};
+
+/* ---------------------------------------------------------------- fmu_model.c */
+
+static const unsigned char ref_type[] = {0, 0, 0, 0, 0};
+static const unsigned char ref_access[] = {1, 1, 2, 2, 2};
+static const double state_nominal[] = {1.0};
+
 const mdlc_fmu_info mdlc_fmu_generated_info = {
-    5, ref_type, ref_access, state_nominal, 1, 1, 1,
-#ifdef STATE_EVENT
-    1, event_indicators,
-#else
-    0, NULL,
-#endif
-    next_time_event, event_update};
+    5, ref_type, ref_access, state_nominal, 1, 1, 1};

@@ -1,0 +1,333 @@
+"""`make bench`: the scalable models at several sizes, the peers side by side,
+simulation speed against reference integrators; writes docs/benchmarks.md.
+
+Every measurement runs in a fresh process, as a user would run it:
+`mdlc build --no-cache --timings` (per-stage times, peak RSS of the compiler
+and gcc), then the simulator (`--stats`: CPU time of initialization and
+integration; peak RSS). Total = build + simulation wall time, .mdl to
+finished simulation (CSV written).
+
+usage: python bench/run.py [--quick] [--no-peers] [--out docs/benchmarks.md]
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import platform
+import re
+import shutil
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+BENCH = Path(__file__).resolve().parent
+ROOT = BENCH.parent
+sys.path.insert(0, str(ROOT / "compiler"))
+sys.path.insert(0, str(BENCH))
+sys.path.insert(0, str(BENCH / "peers"))
+
+import peers  # noqa: E402
+import reference  # noqa: E402
+from rc_circuit import rc_circuit_modelica  # noqa: E402
+
+STAGES = ("parse", "elaborate", "events", "graph", "normaltree", "structure", "codegen", "gcc")
+# the issue's goals for the RC circuit, .mdl to finished simulation on this machine
+RC_GOALS = {1000: 1.0, 4000: 4.0, 9000: 8.0}
+# published totals (model build + simulate), 128-thread EPYC, for comparison
+PUBLISHED = {1000: "OpenModelica 76.6 s, ModelingToolkit 122 s, JuliaSimCompiler 4.2 s",
+             4000: "OpenModelica 381.6 s, ModelingToolkit 1818 s, JuliaSimCompiler 38.3 s",
+             9000: "OpenModelica 1604.8 s, JuliaSimCompiler 172.9 s"}
+
+
+@dataclass
+class Run:
+    model: str
+    n: int
+    states: int = 0
+    stages: dict[str, float] = field(default_factory=dict)
+    build_wall: float = 0.0
+    compiler_rss_mb: float = 0.0
+    sim_wall: float = 0.0
+    sim_cpu: float = 0.0
+    sim_rss_mb: float = 0.0
+    error: str = ""
+
+    @property
+    def total(self) -> float:
+        return self.build_wall + self.sim_wall
+
+
+def machine() -> str:
+    cpu = platform.processor()
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                cpu = line.split(":", 1)[1].strip()
+                break
+        mem = next(ln for ln in Path("/proc/meminfo").read_text().splitlines()
+                   if ln.startswith("MemTotal"))
+        ram = f"{int(mem.split()[1]) / 2**20:.0f} GiB RAM"
+    except (OSError, StopIteration):
+        ram = "RAM unknown"
+    gcc = subprocess.run(["gcc", "--version"], capture_output=True, text=True).stdout.split("\n")[0]
+    return (f"{cpu}, {os.cpu_count()} cores, {ram}; {gcc}; Python {platform.python_version()}; "
+            f"{platform.system()} {platform.release()}")
+
+
+def run_measured(cmd: list[str], timeout: float, env=None):
+    """Run cmd; (returncode, stdout, stderr, wall s, peak RSS MB) via wait4."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, env=env)
+        deadline = t0 + timeout
+        while True:
+            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                break
+            if time.perf_counter() > deadline:
+                proc.kill()
+                os.wait4(proc.pid, 0)
+                raise subprocess.TimeoutExpired(cmd, timeout)
+            time.sleep(0.005)
+        wall = time.perf_counter() - t0
+        proc.returncode = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        return proc.returncode, out.read(), err.read(), wall, usage.ru_maxrss / 1024
+
+
+def sized_model(name: str, n: int, folder: Path) -> Path:
+    text = (BENCH / f"{name}.mdl").read_text()
+    text, count = re.subn(r"parameter Integer N = \d+", f"parameter Integer N = {n}", text)
+    assert count == 1, name
+    path = folder / f"{name}.mdl"
+    path.write_text(text)
+    return path
+
+
+def mdlc_env() -> dict[str, str]:
+    return dict(os.environ, PYTHONPATH=str(ROOT / "compiler"))
+
+
+def measure_mdlc(name: str, n: int, folder: Path, opt: str = "1", timeout: float = 300) -> Run:
+    run = Run(name, n)
+    model = sized_model(name, n, folder)
+    exe = folder / f"{name}{n}"
+    try:
+        rc, _, err, run.build_wall, run.compiler_rss_mb = run_measured(
+            [sys.executable, "-m", "mdlc", "build", str(model), "-o", str(exe), "--timings",
+             "--no-cache", f"-O{opt}"], timeout, env=mdlc_env())
+        if rc != 0:
+            run.error = err.strip().splitlines()[-1][:160] if err.strip() else f"exit {rc}"
+            return run
+        for line in err.splitlines():
+            m = re.match(r"\s+(\S+)\s+([\d.]+) ms", line)
+            if m:
+                run.stages[m.group(1)] = run.stages.get(m.group(1), 0.0) + float(m.group(2)) / 1000
+        rc, _, err, run.sim_wall, run.sim_rss_mb = run_measured(
+            [str(exe), "--quiet", "--stats", "--output", str(folder / "out.csv")], timeout)
+        if rc != 0:
+            run.error = "simulation failed: " + (err.strip().splitlines() or ["?"])[-1][:120]
+            return run
+        run.sim_cpu = _cpu_time(err)
+        run.states = _count_states(exe)
+    except subprocess.TimeoutExpired:
+        run.error = f"timed out after {timeout:.0f} s"
+    return run
+
+
+def _cpu_time(stats: str) -> float:
+    m = re.search(r"CPU time\s+([\d.eE+-]+) s", stats)
+    return float(m.group(1)) if m else float("nan")
+
+
+def _count_states(exe: Path) -> int:
+    proc = subprocess.run([str(exe), "--list-vars"], capture_output=True, text=True)
+    return sum(1 for line in proc.stdout.splitlines()
+               if line.startswith("variable\tder("))
+
+
+def median_sim_cpu(exe: Path, repeats: int, folder: Path) -> float:
+    times = []
+    for _ in range(repeats):
+        proc = subprocess.run([str(exe), "--quiet", "--stats", "--output", str(folder / "r.csv")],
+                              capture_output=True, text=True, check=True)
+        times.append(_cpu_time(proc.stderr))
+    return statistics.median(times)
+
+
+def build_handwritten(n: int, folder: Path) -> Path:
+    from mdlc.build import WARNINGS, runtime_library
+    lib, include = runtime_library()
+    exe = folder / f"handwritten{n}"
+    subprocess.run(["gcc", *WARNINGS, "-O2", f"-DRC_N={n}", "-I", str(include),
+                    str(BENCH / "handwritten" / "rc_circuit.c"), str(lib), "-lm", "-o", str(exe)],
+                   check=True)
+    return exe
+
+
+def final_value(csv: Path, column: str) -> float:
+    from mdlc.resultfile import read_csv
+    return float(read_csv(csv)[column][-1])
+
+
+# ------------------------------------------------------------------ report
+
+def exponent(t1: float, t2: float, n1: int, n2: int) -> float:
+    return math.log(t2 / t1) / math.log(n2 / n1) if t1 > 0 and t2 > 0 else float("nan")
+
+
+def fmt(x: float, digits: int = 2) -> str:
+    return "-" if x != x else f"{x:.{digits}f}"
+
+
+def stage_table(runs: list[Run]) -> list[str]:
+    stages = [s for s in STAGES if any(s in r.stages for r in runs)]
+    stages += sorted({s for r in runs for s in r.stages} - set(stages))
+    head = ["model", "N", "states", *stages, "build", "sim", "total", "compiler MB", "sim MB"]
+    lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+    for r in runs:
+        if r.error:
+            lines.append(f"| {r.model} | {r.n} | failed: {r.error} |" + " |" * (len(head) - 3))
+            continue
+        cells = [r.model, str(r.n), str(r.states), *(fmt(r.stages.get(s, float("nan"))) for s in stages),
+                 fmt(r.build_wall), fmt(r.sim_wall), f"**{fmt(r.total)}**",
+                 fmt(r.compiler_rss_mb, 0), fmt(r.sim_rss_mb, 0)]
+        lines.append("| " + " | ".join(cells) + " |")
+    return lines
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--quick", action="store_true", help="small sizes only (a few minutes)")
+    ap.add_argument("--no-peers", action="store_true")
+    ap.add_argument("--out", default=str(ROOT / "docs" / "benchmarks.md"))
+    args = ap.parse_args()
+    t_start = time.perf_counter()
+    if args.quick:
+        rc_sizes, exp_pair = [100, 1000], (100, 1000)
+        others = {"MassSpringChain": [100, 1000], "ThermalGrid": [10, 30], "GearTrain": [10, 100]}
+        peer_sizes, ratio_n, repeats = [1000], 1000, 3
+    else:
+        # 9000 is left out by default to keep `make bench` near 15 min here
+        rc_sizes = [int(x) for x in os.environ.get("BENCH_RC_SIZES", "1000,4000,10000").split(",")]
+        exp_pair = (1000, 10000)
+        others = {"MassSpringChain": [1000, 3000], "ThermalGrid": [30, 50],
+                  "GearTrain": [100, 300]}
+        peer_sizes, ratio_n, repeats = [1000, 4000], 1000, 5
+    out: list[str] = []
+    say = print
+    cache = Path(os.environ.get("MDLC_BENCH_HOME") or Path.home() / ".cache" / "mdlc-bench")
+    with tempfile.TemporaryDirectory() as tmpdir:
+        tmp = Path(tmpdir)
+        os.environ["MDLC_CACHE"] = str(tmp / "mdlc-cache")  # runtime built once, models never cached
+        from mdlc.build import runtime_library
+        runtime_library()  # built here, before any timing
+        # --- mdlc on every model and size
+        runs: list[Run] = []
+        for name, sizes in [("RCCircuit", rc_sizes), *others.items()]:
+            for n in sizes:
+                folder = tmp / f"{name}{n}"
+                folder.mkdir()
+                r = measure_mdlc(name, n, folder)
+                say(f"mdlc {name} N={n}: {r.error or f'total {r.total:.2f} s'} {r.stages}")
+                runs.append(r)
+        rc_runs = {r.n: r for r in runs if r.model == "RCCircuit" and not r.error}
+        # --- simulation speed against the references (RC circuit)
+        ratios = []
+        folder = tmp / f"RCCircuit{ratio_n}"
+        gen_exe = folder / f"RCCircuit{ratio_n}"
+        if gen_exe.is_file():
+            hw = build_handwritten(ratio_n, folder)
+            gen_cpu = median_sim_cpu(gen_exe, repeats, folder)
+            gen_final = final_value(folder / "r.csv", f"C[{ratio_n}].v")
+            hw_cpu = median_sim_cpu(hw, repeats, folder)
+            hw_final = final_value(folder / "r.csv", f"C[{ratio_n}].v")
+            sp = [reference.run_scipy(ratio_n) for _ in range(max(1, repeats // 2))]
+            ca = [reference.run_casadi(ratio_n) for _ in range(repeats)]
+            ratios = [("hand-written C RHS, same runtime", hw_cpu, hw_final, "within 1.3x"),
+                      ("scipy solve_ivp BDF, numpy RHS + sparse Jacobian", statistics.median(t for t, _ in sp), sp[0][1], ">= 30x faster"),
+                      ("casadi cvodes (csparse), same equations", statistics.median(t for t, _ in ca), ca[0][1], "faster")]
+            say(f"ratios: generated {gen_cpu:.4f} s; " + "; ".join(f"{a} {t:.4f} s" for a, t, _, _ in ratios))
+        # --- peers
+        peer_rows: dict[int, dict[str, str]] = {}
+        if not args.no_peers:
+            failed_at: dict[str, int] = {}
+            for n in peer_sizes:
+                mo_dir = tmp / f"peer{n}"
+                mo_dir.mkdir()
+                mo = mo_dir / "RCCircuit.mo"
+                mo.write_text(rc_circuit_modelica(n))
+                peer_rows[n] = {}
+                for peer in peers.PEERS:
+                    if peer in failed_at:
+                        peer_rows[n][peer] = f"not run (failed at N={failed_at[peer]})"
+                        continue
+                    res = peers.run(peer, mo, "RCCircuit", 10.0, 1001, f"C{n}.v", cache,
+                                    timeout=peers.TIMEOUT)
+                    peer_rows[n][peer] = res.cell()
+                    if not res.ok:
+                        failed_at[peer] = n
+                    say(f"peer {peer} N={n}: {res.cell()}")
+    elapsed = time.perf_counter() - t_start
+
+    # ------------------------------------------------------------ the document
+    out += ["# Benchmarks", "",
+            "Generated by `make bench` (`bench/run.py`" + (" --quick" if args.quick else "") +
+            f") in {elapsed / 60:.1f} min. Do not edit by hand.", "",
+            f"Machine: {machine()}.", ""]
+    out += ["## The RC circuit: .mdl to finished simulation", "",
+            "The RC circuit scaling benchmark (`bench/RCCircuit.mdl`): a 10 Hz `Blocks.Sine` drives a "
+            "`SignalVoltage`; N resistors in series (R_k = 1/k), a capacitor (C_k = 1/k^2, v_k(0) = k) "
+            "from each resistor's right node to ground; 0 to 10 s, output every 10 ms, tolerance 1e-6. "
+            "Total = `mdlc build` (fresh process, no cache) + the simulator run, wall time.", "",
+            "| N | mdlc total s | goal s | " + " | ".join(peers.PEERS) + " | published (128-thread EPYC) |",
+            "|---|---|---|" + "---|" * len(peers.PEERS) + "---|"]
+    for n in rc_sizes:
+        r = rc_runs.get(n)
+        total = f"**{r.total:.2f}**" if r else "failed"
+        goal = f"{RC_GOALS[n]:.0f}" if n in RC_GOALS else ("30 (build)" if n == 10000 else "-")
+        cells = [peer_rows.get(n, {}).get(p, "not run") for p in peers.PEERS]
+        out.append(f"| {n} | {total} | {goal} | " + " | ".join(cells) + f" | {PUBLISHED.get(n, '')} |")
+    out += ["", "Peer cells: compile s + simulate s, from the peer's own Python API, in its own "
+            f"virtualenv, timeout {peers.TIMEOUT:.0f} s per run; the Modelica text for them is "
+            "`bench/peers/rc_circuit.py` (self-contained classes, N explicit sections).", ""]
+    out += ["## Compile time per stage, memory", "",
+            "Seconds per stage from `mdlc build --timings`; build = whole `mdlc build` process "
+            "(Python start-up included), sim = simulator wall time (CSV written); "
+            "compiler MB = peak RSS of `mdlc build` and its gcc; sim MB = peak RSS of the simulator.", ""]
+    out += stage_table(runs)
+    n1, n2 = exp_pair
+    if n1 in rc_runs and n2 in rc_runs:
+        a, b = rc_runs[n1], rc_runs[n2]
+        nlogn = exponent(n1 * math.log(n1), n2 * math.log(n2), n1, n2)
+        out += ["", f"Scaling exponent per stage, RC circuit N = {n1} -> {n2} "
+                f"(t ~ N^e; N log N corresponds to e = {nlogn:.2f}):", "",
+                "| stage | e |", "|---|---|"]
+        for s in [*a.stages]:
+            if s in b.stages:
+                out.append(f"| {s} | {fmt(exponent(a.stages[s], b.stages[s], n1, n2))} |")
+        out.append(f"| build (total) | {fmt(exponent(a.build_wall, b.build_wall, n1, n2))} |")
+        out.append(f"| simulator RSS | {fmt(exponent(a.sim_rss_mb, b.sim_rss_mb, n1, n2))} |")
+    if ratios:
+        out += ["", f"## Simulation speed, RC circuit N = {ratio_n}", "",
+                "CPU time of initialization + integration (output excluded: the simulator's "
+                f"`--stats`), median of {repeats} runs; references: integration time only.", "",
+                "| integrator | seconds | x_N(10) | generated is ... x faster | goal |",
+                "|---|---|---|---|---|",
+                f"| mdlc generated simulator | {gen_cpu:.4f} | {gen_final:.6g} | 1 | |"]
+        for what, t, final, goal in ratios:
+            out.append(f"| {what} | {t:.4f} | {final:.6g} | {t / gen_cpu:.2f} | {goal} |")
+    Path(args.out).parent.mkdir(parents=True, exist_ok=True)
+    Path(args.out).write_text("\n".join(out) + "\n")
+    print(f"wrote {args.out} ({elapsed:.0f} s)")
+
+
+if __name__ == "__main__":
+    main()
