@@ -314,8 +314,8 @@ class FmuDescription:
     source_files: list[str]
     refs: list[tuple[int, int]] = field(default_factory=list)  # (type code, access) per vr
     naming: str = "structured"
-    # the model's zero crossings: FMI 2's numberOfEventIndicators; FMI 3 needs a
-    # variable per indicator (not generated yet)
+    # the model's zero crossings: FMI 2's numberOfEventIndicators; FMI 3 has a Float64
+    # variable per indicator, value reference n_vars + n_params + 1 + k (after time)
     n_event_indicators: int = 0
 
     def by_vr(self) -> dict[int, FmuVariable]:
@@ -734,10 +734,6 @@ def model_description(desc: FmuDescription, fmi: int = 2, kinds: Sequence[str] =
         ("variableNamingConvention", desc.naming)]
     if fmi == 2:
         header.append(("numberOfEventIndicators", desc.n_event_indicators))
-    elif desc.n_event_indicators and "me" in kinds:
-        # co-simulation handles the events inside DoStep and needs no indicators
-        raise MdlcError("fmu: FMI 3 model exchange with event indicators is not supported yet"
-                        " (build FMI 2, or FMI 3 co-simulation: --kind cs)")
     interfaces = []
     for kind in ("me", "cs"):
         if kind in kinds:
@@ -773,6 +769,15 @@ def model_description(desc: FmuDescription, fmi: int = 2, kinds: Sequence[str] =
             element = {"Real": "Float64", "Integer": "Int32", "Boolean": "Boolean"}[v.type]
             rows.append({"element": element, "attrs": _attrs(main + typed)})
 
+    # FMI 3: event indicator k is a variable, value reference time + 1 + k
+    indicator_vrs = [time_vr + 1 + k for k in range(desc.n_event_indicators)] if fmi == 3 else []
+    for k, vr in enumerate(indicator_vrs):
+        rows.append({"element": "Float64", "attrs": _attrs([
+            ("name", f"_eventIndicator[{k + 1}]"), ("valueReference", vr),
+            ("description", "event indicator (zero crossing) of the model"),
+            ("causality", "local"), ("variability", "continuous"),
+            ("initial", "calculated")])})
+
     def ref(vr: int) -> int:
         return index[vr] if fmi == 2 else vr
 
@@ -784,6 +789,7 @@ def model_description(desc: FmuDescription, fmi: int = 2, kinds: Sequence[str] =
         "derivatives": [unknown(vr, desc.dependencies[vr]) for vr in desc.derivative_vrs],
         "initial_unknowns": [unknown(vr, desc.initial_dependencies[vr])
                              for vr in desc.initial_unknowns],
+        "event_indicators": indicator_vrs,
     }
     if fmi == 2:
         structure["initial_unknowns"].sort(key=lambda u: u["ref"])

@@ -173,6 +173,8 @@ def emit_text(c: Compilation, what: str) -> str:
         cm = c.causal
         assert cm
         lines = [f"states: {', '.join(fx.to_text(s.var) for s in cm.states)}"]
+        if cm.memory:
+            lines.append(f"event memory: {', '.join(cm.memory)}")
         for k, b in enumerate(cm.blocks, 1):
             unknowns = ", ".join(fx.to_text(v) for v in b.unknowns)
             if b.solution is not None:

@@ -158,6 +158,7 @@ static void release_all(mdlc_fmu *f)
     release(f->der_of_var);
     if (f->jac)
         free(f->jac);
+    free(f->z);
     release(f->name);
     release(f);
 }
@@ -490,10 +491,12 @@ static const char *ref_name(const mdlc_fmu *f, unsigned vr)
 static int check_ref(mdlc_fmu *f, const char *fn, unsigned vr, int type)
 {
     const mdlc_fmu_info *info = f->info;
-    if (f->time_ref && vr == (unsigned)info->n_refs) { /* time */
+    if (f->time_ref && vr >= (unsigned)info->n_refs &&
+        vr <= (unsigned)(info->n_refs + mdlc_fmu_n_event_indicators(f))) { /* time, indicators */
         if (type != MDLC_FMU_REAL)
-            return mdlc_fmu_fail(f, MDLC_ERROR, "%s: value reference %u (time) is a Real, not %s",
-                                 fn, vr, type_name(type));
+            return mdlc_fmu_fail(f, MDLC_ERROR, "%s: value reference %u (%s) is a Real, not %s",
+                                 fn, vr, vr == (unsigned)info->n_refs ? "time" : "an event indicator",
+                                 type_name(type));
         return MDLC_OK;
     }
     if (vr >= (unsigned)info->n_refs || info->access[vr] == MDLC_FMU_HIDDEN)
@@ -513,6 +516,21 @@ int mdlc_fmu_prepare_get(mdlc_fmu *f, const char *fn)
     return refresh(f);
 }
 
+/* z[k] at the current point (v is up to date after prepare_get) */
+static int event_indicator(mdlc_fmu *f, const char *fn, unsigned k, double *value)
+{
+    int st, n = mdlc_fmu_n_event_indicators(f);
+    if (f->z == NULL && (f->z = (double *)calloc((size_t)n + 1, sizeof(double))) == NULL)
+        return mdlc_fmu_fail(f, MDLC_ERROR, "%s: out of memory", fn);
+    model_begin(f);
+    st = f->model->zero_crossings(f->t, f->x, f->p, f->v, f->z);
+    model_end();
+    if (st >= MDLC_DISCARD)
+        return mdlc_fmu_fail(f, st, "%s: the event indicators failed at t=%.15g", fn, f->t);
+    *value = f->z[k];
+    return MDLC_OK;
+}
+
 int mdlc_fmu_get_value(mdlc_fmu *f, const char *fn, unsigned vr, int type, double *value)
 {
     const mdlc_model *m = f->model;
@@ -520,6 +538,8 @@ int mdlc_fmu_get_value(mdlc_fmu *f, const char *fn, unsigned vr, int type, doubl
         return MDLC_ERROR;
     if (f->time_ref && vr == (unsigned)f->info->n_refs)
         *value = f->t;
+    else if (f->time_ref && vr > (unsigned)f->info->n_refs) /* FMI 3 event indicator */
+        return event_indicator(f, fn, vr - (unsigned)f->info->n_refs - 1, value);
     else if (vr < (unsigned)m->n_vars)
         *value = f->v[vr];
     else

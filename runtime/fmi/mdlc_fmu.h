@@ -13,6 +13,7 @@
  *   0 .. n_vars-1                    v[vr]: a model variable (CSV column vr+1)
  *   n_vars .. n_vars+n_params-1      p[vr - n_vars]: a parameter or constant
  *   n_vars+n_params                  time (FMI 3 only: the independent variable)
+ *   n_vars+n_params+1+k              FMI 3 only: event indicator k (the model's zero crossing)
  * A reference the FMU does not expose (an internal variable built without
  * --internal-variables, a placeholder row) is rejected like an unknown one.
  *
@@ -117,6 +118,7 @@ struct mdlc_fmu {
     int *state_of_var; /* n_vars: k when v[i] is state k, else -1 */
     int *der_of_var;   /* n_vars: k when v[i] is der(state k), else -1 */
     double *jac;       /* n_states^2, allocated on the first directional derivative */
+    double *z;         /* FMI 3 event-indicator variables: allocated on the first read */
 
     mdlc_solver solver; /* co-simulation integrator (the simulator's default method) */
     int solver_ready;

@@ -79,6 +79,9 @@ int mdlc_events_start(mdlc_events *e, double t);
  * MDLC_ERROR (reported; s->t, x at the last good point). s->exact_tout is
  * the caller's wish for tout and is left as it was. */
 int mdlc_events_advance(mdlc_events *e, mdlc_solver *s, double tout, int *found);
+/* After an advance without event: some g is exactly 0 at s->t (an event may
+ * follow right after, e.g. `time >= 0.5` reached exactly at an output time). */
+int mdlc_events_on_boundary(const mdlc_events *e);
 /* The event iteration at t (v consistent with (t, x)): the storm check
  * (unless initial), model->event_update, then mdlc_events_start(t). *flags
  * gets the MDLC_EVENT_* bits. MDLC_OK or MDLC_ERROR (reported). */

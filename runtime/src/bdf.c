@@ -23,10 +23,15 @@
  * when they were made for another). While c differs from the factored c the
  * correction is scaled by 2/(1 + c/c_lu) (as CVODE does). Convergence: the
  * rate crate is estimated from successive corrections (crate = max(0.3*crate,
- * |delta_m|/|delta_{m-1}|), reset to 1 with new factors); the iteration
- * stops when |delta| * min(1, crate) <= 0.1 in the error norm (CVODE's
- * coefficient), so with a small carried rate one iteration suffices; at most
- * 4 iterations, and a growth of the correction by 2 is divergence. A
+ * |delta_m|/|delta_{m-1}|)); it is carried across steps and new factors (new
+ * factors for the same or a fresher J converge at least as fast) and reset to
+ * 1 only by a failed iteration. Factors made for c_lu != c contract by at
+ * most |g-1|/(g+1), g = c/c_lu (for a linear problem, in every mode, with
+ * the scaling above): that is a floor for the rate used in the test. The
+ * iteration stops when |delta| * min(1, rate) <= 0.1 in the error norm
+ * (CVODE's coefficient), so with a small carried rate one iteration
+ * suffices (about 1.05 model evaluations per step on a linear ladder); at
+ * most 4 iterations, and a growth of the correction by 2 is divergence. A
  * failure with a fresh J (or a model DISCARD, or a singular M) cuts h by 4.
  *
  * Error control. The local error of order k is about d/(k+1); the step is
@@ -55,9 +60,17 @@
  *
  * Output. Steps run past tout and the interpolating polynomial
  *     y(t_n + s h) = sum_j D_j prod_{m<j} (s + m)/j!
- * gives x(tout), unless s->exact_tout is set (then the last step is cut to
- * end on tout). The first step is Euler-sized from a second-derivative
- * estimate (as in dopri5's start).
+ * gives x(tout), unless s->exact_tout or s->one_step is set: then the step
+ * that would pass tout is cut to end on it (two equal steps when one step
+ * and a sliver would remain), and after landing h goes back to the size
+ * the error control had chosen; these forced changes of h do not restart the
+ * count of equal steps (see rescale_forced). The first step is Euler-sized
+ * from a second-derivative estimate (as in dopri5's start).
+ *
+ * Speed. Per step the solver touches D once (accept_differences also makes
+ * the next weights, predictor and order-selection norms); the predictor
+ * and difference loops are written out per order; subnormal numbers are
+ * flushed to zero while bdf runs (bdf_advance_flushed).
  */
 #include <float.h>
 #include <math.h>
@@ -106,6 +119,8 @@ typedef struct {
     int pred_valid; /* ypred, psi and d = 0 are set for the current D, h and k */
     int raised;     /* the order was raised for the current step */
     int no_raise;   /* steps before the order may be raised again */
+    double h_wanted; /* the step before it was cut to land on tout (0: none) */
+    int hi_wait;     /* accepted steps until D_{k+2} is one spacing again (after a forced h) */
 } bdf_work;
 
 static const double GAMMA[MAXORD + 2] = {0.0,
@@ -175,6 +190,20 @@ static void rescale(bdf_work *w, double r)
     w->h *= r;
     w->n_equal = 0;
     w->pred_valid = 0;
+}
+
+/* A change of h that the error control did not ask for (landing on tout, and
+ * back): the differences are rewritten as always, but the count of equal
+ * steps goes on (as CVODE's does for its stop time): otherwise, with a few
+ * steps per output interval, the step could never grow again. Only the
+ * estimate for order k+1 needs two steps at one spacing (D_{k+2} = d - D_{k+1},
+ * and D_{k+1} is not rescaled). */
+static void rescale_forced(bdf_work *w, double r)
+{
+    int n_equal = w->n_equal;
+    rescale(w, r);
+    w->n_equal = n_equal;
+    w->hi_wait = 1;
 }
 
 /* y(tn + s*h) from the differences */
@@ -393,9 +422,13 @@ static int newton(mdlc_solver *s, bdf_work *w)
     double dn_prev = 0.0;
     for (int m = 0; m < MAX_NEWTON; m++) {
         if (!(m == 0 && have_f)) {
-            for (int i = 0; i < n; i++)
-                w->tmp[i] = w->ypred[i] + w->d[i];
-            st = mdlc_solver_eval(s, t1, w->tmp, w->f);
+            const double *y = w->ypred; /* + d, which is 0 in the first iteration */
+            if (m > 0) {
+                for (int i = 0; i < n; i++)
+                    w->tmp[i] = w->ypred[i] + w->d[i];
+                y = w->tmp;
+            }
+            st = mdlc_solver_eval(s, t1, y, w->f);
             if (st != MDLC_OK)
                 return st;
         }
@@ -403,11 +436,14 @@ static int newton(mdlc_solver *s, bdf_work *w)
             w->del[i] = c * w->f[i] - w->psi[i] - w->d[i];
         mdlc_linsys_solve(&w->jac.ls, w->del);
         s->n_newton++;
+        double sum = 0.0; /* the weighted RMS norm of the correction, in the same pass */
         for (int i = 0; i < n; i++) {
-            w->del[i] *= scale;
-            w->d[i] += w->del[i];
+            double di = w->del[i] * scale, e = di * w->ewt[i];
+            w->del[i] = di;
+            w->d[i] += di;
+            sum += e * e;
         }
-        double dn = mdlc_wrms(n, w->del, w->ewt);
+        double dn = sqrt(sum / n);
         if (!isfinite(dn)) {
             w->crate = 1.0;
             mdlc_report(MDLC_DISCARD, "bdf: the Newton iteration produced a non-finite value at "
@@ -444,7 +480,7 @@ static void select_step(bdf_work *w, double err, double sum_k, double sum_k2)
         double e = BIAS_LO * sqrt(sum_k / w->n) / k;
         fac_lo = pow(e + 1e-300, -1.0 / k);
     }
-    if (k < MAXORD && w->no_raise == 0) {
+    if (k < MAXORD && w->no_raise == 0 && w->hi_wait == 0) {
         double e = BIAS_HI * sqrt(sum_k2 / w->n) / (k + 2);
         fac_hi = pow(e + 1e-300, -1.0 / (k + 2));
     }
@@ -473,10 +509,20 @@ static int bdf_advance(mdlc_solver *s, double tout)
     long steps = 0;
     while (w->tn < tout) {
         double hmin = mdlc_solver_hmin(w->tn);
-        int landing = 0;
-        if ((s->exact_tout || s->one_step) && w->tn + w->h >= tout - 1e-12 * fabs(tout)) {
-            rescale(w, (tout - w->tn) / w->h);
+        int landing = 0, exact = s->exact_tout || s->one_step;
+        if (exact && w->tn + w->h >= tout - 1e-12 * fabs(tout)) {
+            double r = (tout - w->tn) / w->h;
+            if (w->h_wanted == 0.0)
+                w->h_wanted = w->h;
+            if (fabs(r - 1.0) > 1e-9)
+                rescale_forced(w, r);
+            else /* already there up to rounding: keep the differences as they are */
+                w->h = tout - w->tn;
             landing = 1;
+        } else if (exact && w->tn + 2.0 * w->h > tout) {
+            /* two equal steps to tout instead of this one and a sliver after it */
+            w->h_wanted = w->h;
+            rescale_forced(w, 0.5 * (tout - w->tn) / w->h);
         }
         if (++steps > s->max_steps) {
             current_state(w, s->x);
@@ -515,6 +561,7 @@ static int bdf_advance(mdlc_solver *s, double tout)
                 return mdlc_solver_fail(w->tn, "bdf: step size too small (h=%g) after repeated "
                                         "Newton failures", w->h * 0.25);
             }
+            w->h_wanted = 0.0; /* the error control wants a smaller step */
             rescale(w, 0.25);
             continue;
         }
@@ -542,6 +589,7 @@ static int bdf_advance(mdlc_solver *s, double tout)
                 s->t = w->tn;
                 return mdlc_solver_fail(w->tn, "bdf: step size too small (h=%g)", w->h * r);
             }
+            w->h_wanted = 0.0;
             rescale(w, r);
             continue;
         }
@@ -556,8 +604,18 @@ static int bdf_advance(mdlc_solver *s, double tout)
         w->raised = 0;
         if (w->no_raise > 0)
             w->no_raise--;
+        double h_used = w->h;
         if (fails == 0)
             select_step(w, err, sum_k, sum_k2);
+        if (w->hi_wait > 0)
+            w->hi_wait--;
+        if (landing && w->h_wanted > 0.0) {
+            /* on tout: back to the step the error control had chosen (as if the
+             * output time had not been there), unless it has just chosen anew */
+            if (fails == 0 && w->h == h_used && w->h_wanted > w->h)
+                rescale_forced(w, fmin(w->h_wanted / w->h, 10.0));
+            w->h_wanted = 0.0;
+        }
         fails = 0;
         if (s->one_step) { /* return after each accepted step, never past tout */
             current_state(w, s->x);

@@ -265,6 +265,14 @@ int mdlc_events_advance(mdlc_events *e, mdlc_solver *s, double tout, int *found)
     return MDLC_OK;
 }
 
+int mdlc_events_on_boundary(const mdlc_events *e)
+{
+    for (int k = 0; k < e->nz; k++)
+        if (e->g0[k] == 0.0 && e->side[k] != 0.0)
+            return 1;
+    return 0;
+}
+
 int mdlc_events_handle(mdlc_events *e, double t, int initial, int *flags)
 {
     const mdlc_model *m = e->m;

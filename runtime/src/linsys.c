@@ -13,7 +13,10 @@
  * rows below the diagonal; interchanges widen the upper band to kl + ku, which
  * the storage reserves. Multipliers stay where they were computed, so the
  * forward solve applies interchange k and elimination k in turn (as LAPACK's
- * dgbtrf/dgbtrs do; this code is written from that description).
+ * dgbtrf/dgbtrs do; this code is written from that description). U's rows
+ * are stored divided by their pivots. A tridiagonal M that needs no
+ * interchange (diagonally dominant: chains, ladders, 1-D diffusion) has its
+ * own short factor and solve loops; the result is the same factorization.
  */
 #include <math.h>
 #include <stdlib.h>

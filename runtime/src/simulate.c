@@ -103,10 +103,12 @@ int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc
     double *x = calloc((size_t)ns + 1, sizeof *x), *dx = calloc((size_t)ns + 1, sizeof *dx);
     double *v = calloc((size_t)n_work + 1, sizeof *v);
     double *before = calloc((size_t)(n_work + ns) + 1, sizeof *before); /* x, v at the event */
+    double *held = calloc((size_t)n_work + 1, sizeof *held), t_held = 0.0; /* a deferred row */
+    int holding = 0;
     mdlc_solver s = {0};
     mdlc_events ev = {0};
     clock_t c0 = clock(), c_out = 0;
-    if (!x || !dx || !v || !before) {
+    if (!x || !dx || !v || !before || !held) {
         mdlc_report(MDLC_ERROR, "out of memory");
         goto done;
     }
@@ -143,9 +145,20 @@ int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc
         if (mdlc_events_advance(&ev, &s, tout, &found) != MDLC_OK)
             goto done;
         t = s.t;
+        /* a held output row: an event right after it (within 1e-10*max(1,|t|)) stands for it */
+        if (holding && !(found && t - t_held <= 1e-10 * fmax(1.0, fabs(t))) &&
+            write_row(m, out, t_held, held, &c_out) != MDLC_OK)
+            goto done;
+        holding = 0;
         if (!found) { /* v is consistent with (tout, x) */
-            if (write_row(m, out, t, v, &c_out) != MDLC_OK)
+            if (mdlc_events_on_boundary(&ev) && k + 1 < n_out) {
+                /* some g is exactly 0 here: an event may follow at once; hold the row */
+                memcpy(held, v, (size_t)n_work * sizeof *v);
+                t_held = t;
+                holding = 1;
+            } else if (write_row(m, out, t, v, &c_out) != MDLC_OK) {
                 goto done;
+            }
             k++;
         } else { /* rows at the event: the left limit, then the values after it */
             memcpy(before, x, (size_t)ns * sizeof *x);
@@ -180,6 +193,8 @@ int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc
     }
     st = MDLC_OK;
 done:
+    if (holding)
+        write_row(m, out, t_held, held, &c_out);
     if (show)
         mdlc_report_progress(NULL);
     if (st != MDLC_OK && out && out->rows > 0)
@@ -197,5 +212,6 @@ done:
     free(dx);
     free(v);
     free(before);
+    free(held);
     return st;
 }

@@ -174,8 +174,13 @@ def report(name: str, states: int, results: dict, reference):
               f"(goal >= 20x) and {cv[0] / base:.1f}x the speed of cvodes (goal >= 1)")
 
 
+def load_average() -> str:
+    """The 1/5/15-minute load averages: the times are only comparable on an idle machine."""
+    return "/".join(f"{x:.1f}" for x in os.getloadavg())
+
+
 def main() -> None:
-    print(f"machine: {machine()}")
+    print(f"machine: {machine()}, load {load_average()}")
     print(f"(CPU seconds, best of {REPEAT}; mdlc: solver CPU time from --stats, output "
           "excluded; scipy/cvodes: the solve call)")
     src = (ROOT / "examples" / "Electrical" / "RCLadder.mdl").read_text()
@@ -223,6 +228,7 @@ def main() -> None:
         results["cvodes"] = (sec, steps, xf)
         report(f"Robertson, 0..4e10, rtol {ROBER_TOL:g}, atol {atol:g}", 3, results, final)
     print("\n(steps: mdlc and cvodes accepted steps; scipy: right-hand-side evaluations)")
+    print(f"load at the end: {load_average()}")
 
 
 if __name__ == "__main__":

@@ -32,6 +32,8 @@ def diagram(tmp_path_factory):
 
 def _step_response(num, den, t, t0=0.1, height=2.0):
     """Exact response to height*step(t - t0) of num(s)/den(s), from its own state space."""
+    # the step is an event: two CSV rows at t0, the first is the left limit
+    t = np.where(np.r_[t[1:] == t[:-1], False], t - 1e-12, t)
     A, B, C, D = sg.tf2ss(num, den)
     x = lti_response(A, B[:, 0], np.zeros(A.shape[0]), t, [(0.0, 0.0), (t0, height)])
     u = np.where(t < t0, 0.0, height)

@@ -198,3 +198,34 @@ def test_elsewhen_hysteresis(tmp_path, simulate):
                     if t[k] == t[k - 1] and r["switches"][k] == r["switches"][k - 1] + 1]
     assert np.allclose(switch_times, [2, 6, 10, 14], atol=1e-9)
     assert r["switches"][-1] == 4
+
+
+STOPS = """
+model Stops
+  parameter Real limit = 0.25;
+  parameter Real stop = 0.5;
+  Real x(start = 1, fixed = true);
+equation
+  der(x) = -x;
+  assert(x > limit, "x fell below the limit");
+  when x < stop then
+    terminate("half gone");
+  end when;
+end Stops;
+"""
+
+
+def test_terminate_and_assert(tmp_path):
+    from mdlc.resultfile import read_csv
+    model = write(tmp_path, "Stops", STOPS)
+    out = tmp_path / "out.csv"
+    proc = mdlc("simulate", model, "--stop-time", "5", "--quiet", "--output", out)
+    assert proc.returncode == 0, proc.stderr
+    assert "half gone" in proc.stderr
+    assert read_csv(out).time[-1] == pytest.approx(math.log(2), abs=1e-8)
+    # the assert trips first when terminate comes later: a failed run, rows kept
+    proc = mdlc("simulate", model, "--stop-time", "5", "--quiet", "--output", out,
+                "--param", "stop=0.1")
+    assert proc.returncode != 0
+    assert "x fell below the limit" in proc.stderr and "Stops.mdl:8:" in proc.stderr
+    assert read_csv(out).time[-1] == pytest.approx(math.log(4), abs=1e-6)

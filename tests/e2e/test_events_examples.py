@@ -516,8 +516,9 @@ def _sample_index(res, Ts, start=0.0):
     """For each row, the index of the last sample at or before it (the first row of an
     event pair still sees the previous sample); -1 before the first sample."""
     n = np.floor((res.time - start) / Ts + 1e-9).astype(int)
+    at_sample = np.abs(res.time - (start + n * Ts)) < 1e-9
     first = np.concatenate([np.diff(res.time) == 0, [False]])
-    return n - first
+    return n - (first & at_sample)
 
 
 def test_zero_order_hold_and_sampled_pi(tmp_path):
@@ -563,3 +564,65 @@ def test_mass_on_end_stop(tmp_path):
     assert r["mass.v"][-1] == pytest.approx(0.0, abs=1e-8)
     # the stop never pulls
     assert np.max(r["stop.f"]) <= 1e-12
+
+
+# --------------------------------------------------------------------------- sanitizers
+
+@pytest.mark.parametrize("name", ["BouncingBall", "HalfWaveRectifier", "SampledDCMotorC",
+                                  "MassOnEndStop"])
+def test_event_examples_are_sanitizer_clean(name, tmp_path):
+    """The generated event code (zero crossings, event iteration, time events, an
+    external C function) runs clean under AddressSanitizer and UBSan."""
+    import os
+    import subprocess
+    from mdlc.build import build_executable
+    from mdlc.driver import compile_model, load
+    san = ["-fsanitize=address,undefined", "-fno-omit-frame-pointer",
+           "-fno-sanitize-recover=all", "-O1", "-g"]
+    c = compile_model(load(str(EVENTS / f"{name}.mdl")))
+    exe = build_executable(c.sources, tmp_path / "sim", extra_flags=san)
+    env = dict(os.environ, ASAN_OPTIONS="detect_leaks=1:abort_on_error=0",
+               UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1")
+    out = tmp_path / "out.csv"
+    proc = subprocess.run([str(exe), "--quiet", "--output", str(out)],
+                          capture_output=True, text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    assert "runtime error" not in proc.stderr and "Sanitizer" not in proc.stderr
+    assert out.stat().st_size > 0
+
+
+KNEE = """model Knee
+  Electrical.ConstantVoltage forward(V = 5);
+  Electrical.Resistor R1(R = 100);
+  Electrical.IdealDiode D1(Vknee = 0.7);
+  Electrical.ConstantVoltage reverse(V = -5);
+  Electrical.Resistor R2(R = 100);
+  Electrical.IdealDiode D2(Vknee = 0.7);
+  Electrical.Ground ground;
+equation
+  connect(forward.p, R1.p);
+  connect(R1.n, D1.p);
+  connect(D1.n, ground.p);
+  connect(forward.n, ground.p);
+  connect(reverse.p, R2.p);
+  connect(R2.n, D2.p);
+  connect(D2.n, ground.p);
+  connect(reverse.n, ground.p);
+  annotation(experiment(StopTime = 0.1, Interval = 0.01));
+end Knee;
+"""
+
+
+def test_ideal_diode_knee_voltage(tmp_path):
+    """Conducting: v = Vknee + Ron (i - Goff Vknee); blocking: i = Goff v. With the
+    series resistor both are linear equations, solved here by hand."""
+    r = simulate_text(tmp_path, KNEE)
+    ron, goff, vk, R = 1e-5, 1e-5, 0.7, 100.0
+    # forward: 5 = R i + v, v = vk + ron (i - goff vk)
+    i1 = (5 - vk + ron * goff * vk) / (R + ron)
+    assert np.allclose(r["D1.i"], i1, rtol=1e-12) and np.all(r["D1.off"] == 0)
+    assert np.allclose(r["D1.v"], 5 - R * i1, rtol=1e-12)
+    # reverse: -5 = R i + v, i = goff v
+    v2 = -5 / (1 + R * goff)
+    assert np.allclose(r["D2.v"], v2, rtol=1e-12) and np.all(r["D2.off"] == 1)
+    assert np.allclose(r["D2.i"], goff * v2, rtol=1e-12)

@@ -417,8 +417,7 @@ static void check_errors2(const api2 *a)
         CHECK(x[k] > 0, "nominal %d is %g", k, x[k]);
     EXPECT_OK(a->SetupExperiment(c, fmi2False, 0, 0.0, fmi2False, 0), "Setup");
     EXPECT_OK(a->EnterInitializationMode(c), "EnterInitializationMode");
-    EXPECT_OK(a->GetEventIndicators(c, NULL, 0), "GetEventIndicators(0)");
-    EXPECT_ERROR(a->GetEventIndicators(c, x, 1), "GetEventIndicators(1)");
+    EXPECT_ERROR(a->GetEventIndicators(c, x, 1000), "GetEventIndicators(1000)");
     a->FreeInstance(c);
 }
 

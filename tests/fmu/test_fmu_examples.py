@@ -8,8 +8,8 @@ import inspect
 import numpy as np
 import pytest
 
-from fmu_support import (EXAMPLE_MODELS, build, fmu_dir, model_description,  # noqa: F401
-                         peak_relative, reference_csv, rows_at)
+from fmu_support import (EXAMPLE_MODELS, build, compiled, fmu_dir,  # noqa: F401
+                         model_description, peak_relative, reference_csv, rows_at)
 
 TOL = 1e-10  # both sides integrate tightly: the comparison tests the FMU, not the solvers
 MATCH = 1e-5  # peak-relative: max |fmu - csv| / max |csv| per variable
@@ -43,14 +43,16 @@ def test_example_fmu_validates_and_matches_the_simulator(model, fmi, fmu_dir, mo
     fmu = build(model, fmu_dir, fmi=fmi)
     assert validate_fmu(str(fmu)) == []
     md = model_description(fmu)
-    assert md.numberOfEventIndicators == 0
+    events = compiled(model).causal.events  # one event indicator per relation
+    assert md.numberOfEventIndicators == (len(events.relations) if events else 0)
     assert md.modelExchange is not None and md.coSimulation is not None
     exp = md.defaultExperiment
     ref = reference_csv(model, fmu_dir, "--tolerance", str(TOL))
     assert float(exp.stopTime) == pytest.approx(ref.time[-1])
     interval = _grid(ref, float(exp.stepSize))
     names = [v.name for v in md.modelVariables
-             if v.causality in ("local", "output") and v.variability == "continuous"]
+             if v.causality in ("local", "output") and v.variability in ("continuous", "discrete")
+             and not v.name.startswith("_eventIndicator[")]
     assert set(names) == set(ref.names), "internal variables: the FMU exposes every CSV column"
 
     # a signal below 1e-9 of the model's largest one is round-off (a cancelling sum of

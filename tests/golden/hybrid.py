@@ -43,6 +43,17 @@ def _segment(starts, times, left) -> np.ndarray:
     return np.where(left, before, right) - 1
 
 
+def with_jumps(fn, events):
+    """A closed form fn(t) -> {signal: values} that jumps at the known `events` (an
+    input step), as a hybrid truth: each event twice, the left row evaluated just
+    before it (the next float below)."""
+    def truth(t):
+        times, left = _with_events(t, events)
+        at = np.where(left, np.nextafter(times, -np.inf), times)
+        return times, dict(fn(at))
+    return truth
+
+
 # --------------------------------------------------------------------------- bouncing ball
 
 @dataclass(frozen=True)

@@ -273,9 +273,10 @@ REGISTRY: dict[str, Case] = {
                  "C dT' = I^2 R (1 + alpha dT) - G dT: linear, one exponential")),
     "Translational/MassSpringDamper": Case(
         ("mass.s", "mass.v", "forceSensor.f"),
-        Analytic(analytic.mass_spring_damper_exact,
-                 "m s'' + d s' + c s = F from t = 0.1, solved by the matrix exponential",
-                 kind="matrix exponential")),
+        # the force step at 0.1 is an event (two rows): the truth has it as a jump too
+        Hybrid(lambda t: _hybrid("with_jumps")(analytic.mass_spring_damper_exact, (0.1,))(t),
+               "m s'' + d s' + c s = F from t = 0.1, solved by the matrix exponential",
+               kind="matrix exponential")),
     "Rotational/GearedDriveTrain": Case(
         ("motorInertia.w", "load.phi", "loadSpeed.w", "shaftTorque.tau"),
         Analytic(analytic.geared_drive_train_exact,

@@ -194,6 +194,37 @@ static double heat_error(const mdlc_model *m, const mdlc_solver_ops *ops, double
     return err;
 }
 
+/* Landing on every output time (exact_tout, as the event loop and time events
+ * ask) must cost at most one step per output time more than interpolating:
+ * the step cut to land is restored afterwards, and the forced changes do not
+ * restart the count of equal steps (else h cannot grow when outputs are closer
+ * than k+1 steps). */
+static void test_landing(void)
+{
+    long steps[2];
+    for (int exact = 0; exact < 2; exact++) {
+        double p[1] = {1e4}, x[N], v[2 * N], err = 0;
+        heat_model.bind_parameters(p);
+        heat_model.initialize(0.0, p, x, v);
+        mdlc_solver s;
+        CHECK(mdlc_solver_init(&s, &mdlc_bdf_ops, &heat_model, p, x, v, 0.0, 0.0, 1e-6) == MDLC_OK);
+        for (int k = 1; k <= 100; k++) {
+            double t = 0.001 * k;
+            s.exact_tout = exact || k == 100;
+            CHECK(mdlc_solver_advance(&s, t) == MDLC_OK);
+            CHECK(s.t == t);
+            for (int i = 0; i < N; i++)
+                err = fmax(err, fabs(x[i] - heat_exact(p[0], SCRAMBLE(i), t)));
+        }
+        steps[exact] = s.n_steps;
+        printf("bdf heat, 100 outputs, %s: err %.2e, %ld steps, %ld LU\n",
+               exact ? "landing on each" : "interpolated", err, s.n_steps, s.n_lu);
+        CHECK(err < 2e-5);
+        mdlc_solver_free(&s);
+    }
+    CHECK(steps[1] <= steps[0] + 100); /* at most one extra step per output time */
+}
+
 static void test_heat(void)
 {
     const mdlc_model *models[] = {&heat_model, &heat_fd_model, &heat_dense_model, &heat_none_model};
@@ -312,6 +343,7 @@ int main(void)
     test_singular();
     test_rcm();
     test_heat();
+    test_landing();
     test_robertson();
     test_auto_nonstiff();
     test_bdf_oscillator();

@@ -267,3 +267,32 @@ end Flip;
     proc, _ = sim.run(ok=False)
     assert proc.returncode != 0
     assert "did not settle" in proc.stderr and "b" in proc.stderr.split("still changing:")[1]
+
+
+TSTEP = """
+model TStep
+  parameter Real t0 = 0.1;
+  Real x(start = 0, fixed = true);
+  Real u;
+  Real w;
+equation
+  u = if time < t0 then 0 else 2;
+  w = if 2*t0 < time then 1 else 0;
+  der(x) = u + w;
+end TStep;
+"""
+
+
+def test_relations_on_time_are_exact_time_events(tmp_path):
+    sim = build(tmp_path, sources(TSTEP, "TStep"))
+    _, cols = sim.run("--stop-time", "0.5", "--interval", "0.05", "--param", "t0=0.13")
+    # the switching instants are hit exactly, and both relations take their value
+    # just after the instant there (also `2*t0 < time`, false at the instant itself)
+    assert event_times(cols) == [0.13, 0.26]
+    t, u, w, x = cols["time"], cols["u"], cols["w"], cols["x"]
+    for k, tk in enumerate(t):
+        left = k + 1 < len(t) and t[k + 1] == tk
+        assert u[k] == (0 if tk < 0.13 or (left and tk == 0.13) else 2)
+        assert w[k] == (1 if tk > 0.26 or (tk == 0.26 and not left) else 0)
+        want = 2 * max(tk - 0.13, 0) + max(tk - 0.26, 0)
+        assert x[k] == pytest.approx(want, abs=1e-12)

@@ -24,6 +24,15 @@ needs Newton: `jacobian_sparse` (CSC nonzeros) up to 20 000 states, the dense
 `jacobian` up to 500 states. The sparsity pattern (`jac_colptr`/`jac_rowind`)
 is always filled, structurally when there is a Newton block, and
 `state_nominal` holds the states' `nominal` values.
+
+Events (templates/c/events.c.j2, records from ctarget._events): the event
+memory (CausalModel.memory) follows the n_vars outputs in v (n_work);
+zero_crossings gives left - right of every relation; event_update runs the
+event iteration (relations take their live values, when-branches fire on a
+rising condition, pre() values update; at most 100 passes, else an error
+naming the discrete variables still changing); next_time_event gives the
+next sample instant; check_assertions the model's assert()s; initialize
+reruns initialization until the relations settle (at most 10 rounds).
 """
 from __future__ import annotations
 

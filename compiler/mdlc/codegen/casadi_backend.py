@@ -753,6 +753,11 @@ class EventPlan:
     actions: list[Kernel | None]  # per branch: -> a[i], the values of its actions in order
     assertions: Kernel | None  # -> ok[k]: the condition of assertion k
     samples: Kernel | None  # -> s[2k], s[2k+1]: start and interval of sample k
+    # relations of time with a parameter expression (`time >= t0`): they switch at a
+    # known instant, so they are time events, hit exactly. (relation index, its value
+    # just after the instant); `instants` -> ti[j]: the instant of time_relations[j]
+    time_relations: list[tuple[int, int]] = field(default_factory=list)
+    instants: Kernel | None = None
 
 
 def _values_kernel(index: _Index, name: str, exprs: list[Expr], array: str,
@@ -774,6 +779,20 @@ def _sample_exprs(samples: list[Sample]) -> list[Expr]:
     return out
 
 
+def _time_relation(rel, params: dict[str, int]) -> tuple[Expr, int] | None:
+    """(instant, value just after it) of `time op c` or `c op time` with c in
+    parameters; None for any other relation."""
+    def constant(e: Expr) -> bool:
+        return not depends_on_time(e) and all(v.name in params for v in variables(e))
+    if rel.op in ("==", "<>"):
+        return None
+    if isinstance(rel.left, Time) and constant(rel.right):
+        return rel.right, int(rel.op in (">", ">="))
+    if isinstance(rel.right, Time) and constant(rel.left):
+        return rel.left, int(rel.op in ("<", "<="))
+    return None
+
+
 def event_plan(model: CausalModel) -> EventPlan | None:
     info = model.events
     if not isinstance(info, EventInfo):
@@ -781,6 +800,8 @@ def event_plan(model: CausalModel) -> EventPlan | None:
     index = _Index(model)
     rel = info.relations
     branches = [b for w in info.whens for b in w.branches]
+    timed = [(k, tr) for k, r in enumerate(rel)
+             if (tr := _time_relation(r, index.param)) is not None]
     actions = [_values_kernel(index, f"when{k}_actions_kernel",
                               [a.value for a in b.actions if a.value is not None], "a")
                for k, b in enumerate(branches)]
@@ -795,4 +816,7 @@ def event_plan(model: CausalModel) -> EventPlan | None:
         assertions=_values_kernel(index, "assertions_kernel",
                                   [a.condition for a in info.assertions], "ok"),
         samples=_values_kernel(index, "samples_kernel", _sample_exprs(info.samples), "s",
-                               _parameters_only))
+                               _parameters_only),
+        time_relations=[(k, after) for k, (_, after) in timed],
+        instants=_values_kernel(index, "instants_kernel", [c for _, (c, _) in timed], "ti",
+                                _parameters_only))

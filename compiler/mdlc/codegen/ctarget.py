@@ -268,6 +268,19 @@ def guid(model: CausalModel, kinds: list[str]) -> str:
             put(",".join(var_name(u) for u in block.unknowns))
             for eq in block.equations:
                 put(f"{_safe_text(eq.lhs, 10**6)}={_safe_text(eq.rhs, 10**6)}")
+    info = model.events
+    if isinstance(info, EventInfo):  # (only for event models: others keep their guid)
+        put("events")
+        for name in model.memory:
+            put(name)
+        for r in info.relations:
+            put(f"{r.op}:{_safe_text(r.left, 10**6)}:{_safe_text(r.right, 10**6)}")
+        for w in info.whens:
+            for b in w.branches:
+                put(_safe_text(b.condition, 10**6))
+                for a in b.actions:
+                    put(f"{a.kind}:{a.target}:" + (_safe_text(a.value, 10**6) if a.value
+                                                   is not None else a.message))
     d = h.hexdigest()
     return f"{{{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}}}"
 
@@ -447,6 +460,8 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
     add(ev.assertions, "assertions_kernel", "ok", "the condition of every assert()")
     add(ev.samples, "samples_kernel", "s", "start and interval of every sample()",
         _EVENT_PARAMS[:2])  # parameters only: no v
+    add(ev.instants, "instants_kernel", "ti", "the instant of every relation on time",
+        _EVENT_PARAMS[:2])
     state_index = {s.name: k for k, s in enumerate(model.states) if s.der == 0}
 
     clauses = []
@@ -493,6 +508,10 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
     return {
         "n_relations": len(info.relations),
         "n_samples": len(info.samples),
+        # relations `time op c`: time events at c, with the value just after c
+        "time_relations": [{"index": j, "relation": k, "after": c_double(after)}
+                           for j, (k, after) in enumerate(ev.time_relations)],
+        "has_time_events": bool(info.samples or ev.time_relations),
         "n_branches": branch_no,
         "n_assertions": len(info.assertions),
         "max_values": max_values,

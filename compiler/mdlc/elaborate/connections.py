@@ -1,0 +1,326 @@
+"""Connections and terminal graphs: what the graph stage needs from elaborate.
+
+Part of the elaborate stage.
+
+* connect(a, b) of physical connectors (one across, one flow variable) is
+  kept as an ir.flat.Connection between terminals; Kirchhoff's laws are left
+  to graph/normaltree. MultiBody frames are kept as frame connections for the
+  multibody stage. Signal connectors become equations `a = b`, member by
+  member, here.
+* Signal causality (MLS §9.3): each connection set has exactly one source
+  and every input of a part gets a value.
+* Each component's `branch` declarations become terminal-graph Edges, each
+  classified (store, driver, dissipator; transformer partners) from the
+  component's own equations by a structural matching.
+"""
+from __future__ import annotations
+
+from ..ir import ast
+from ..ir import expr as fx
+from ..ir.flat import (REFERENCE, Connection, Edge, ElementKind, FlatEquation, FlatVariable,
+                       Terminal)
+from ..ir.source import MdlcError, Span
+from ..library import ClassNode
+from ..structure.matching import maximum_matching
+from .instances import _NOT_AN_INSTANCE, Ctx, Expanded, Inst, _flat_insts
+from .values import _PARAMETRIC
+
+
+class Connections:
+    """The connection part of Elaborator (a mixin of it): uses its resolve(),
+    child(), flatten() and the `terminals`, `variables` and connection lists."""
+
+    # ------------------------------------------------------------ connect-equations
+
+    def _connect(self, eq: ast.ConnectEquation, ctx: Ctx, out: list[FlatEquation]) -> None:
+        a = self._connector(eq.a, ctx)
+        b = self._connector(eq.b, ctx)
+        if a is None or b is None:
+            return  # a disabled conditional connector: the connect is dropped (MLS §4.4.5)
+        pa, pb = _flat_insts(a), _flat_insts(b)
+        if len(pa) != len(pb):
+            raise MdlcError(f"connect of arrays of different sizes ({len(pa)} and {len(pb)})",
+                            eq.span)
+        for x, y in zip(pa, pb):
+            if x is None or y is None:
+                continue
+            self._connect_pair(x, y, eq, out, ctx.inst.path if ctx.inst else "")
+
+    def _connector(self, ref: ast.NameRef, ctx: Ctx):
+        node = self.resolve(ref, ctx)
+        if node is _NOT_AN_INSTANCE:
+            raise MdlcError(f"unknown connector '{ref.dotted}'", ref.span)
+        for inst in _flat_insts(node):
+            if inst is not None and (inst.expanded is None or inst.expanded.kind != "connector") \
+                    and not (inst.builtin and inst.prefixes[1] in ("input", "output")):
+                raise MdlcError(f"'{ref.dotted}' is not a connector", ref.span)
+        return node
+
+    def _connect_pair(self, x: Inst, y: Inst, eq: ast.ConnectEquation,
+                      out: list[FlatEquation], scope: str) -> None:
+        if x.path in self.terminals or y.path in self.terminals:
+            tx, ty = self.terminals.get(x.path), self.terminals.get(y.path)
+            if tx is None or ty is None or tx.domain != ty.domain:
+                raise MdlcError(f"cannot connect '{x.path}' ({_kind(tx)}) to '{y.path}' "
+                                f"({_kind(ty)})", eq.span)
+            self.connections.append(Connection(x.path, y.path, eq.span))
+            return
+        fx_, fy_ = multibody_marker(x.cls) == "Frame", multibody_marker(y.cls) == "Frame"
+        if fx_ or fy_:  # MultiBody frames: kept as connections for the multibody stage
+            if not (fx_ and fy_):
+                raise MdlcError(f"cannot connect '{x.path}' and '{y.path}': only a MultiBody "
+                                f"frame connects to a frame", eq.span)
+            self.frame_connections.append(Connection(x.path, y.path, eq.span))
+            return
+        # signal connectors: equal values, member by member
+        xs, ys = self._signal_vars(x), self._signal_vars(y)
+        if [n for n, _ in xs] != [n for n, _ in ys]:
+            raise MdlcError(f"cannot connect '{x.path}' and '{y.path}': their connector "
+                            f"types do not match", eq.span)
+        for (_, vx), (_, vy) in zip(xs, ys):
+            out.append(FlatEquation(fx.Var(vx), fx.Var(vy), "connect", eq.span, "signal"))
+            self.signal_links.append((vx, vy, scope, eq.span))
+
+    def _signal_vars(self, inst: Inst) -> list[tuple[str, str]]:
+        if inst.builtin is not None:
+            return [("", inst.path)]
+        out = []
+        for comp, _ in inst.expanded.components:  # type: ignore[union-attr]
+            for sub in _flat_insts(self.child(inst, comp.name, None)):
+                if sub is not None:
+                    out += [(comp.name + n, p) for n, p in self._signal_vars(sub)]
+        return out
+
+    # ------------------------------------------------------------ signal causality
+
+    def _check_signals(self) -> None:
+        """Directed signals (MLS §9.3): in each set of connected signal variables
+        exactly one is a source - an output of a part, or an input of the component
+        whose connect it is (an input seen from inside) - and every input of a part
+        gets its value from a source, a binding or an equation of an enclosing model."""
+        variables = self.variables
+
+        def owner(name: str) -> str:
+            return name.rsplit(".", 1)[0] if "." in name else ""
+
+        def role(name: str, scope: str) -> str:
+            causality = variables[name].causality if name in variables else "local"
+            inside = owner(name) != scope
+            if causality == "output":
+                return "source" if inside else "sink"
+            if causality == "input":
+                return "sink" if inside else "source"
+            return ""
+        parent: dict[str, str] = {}
+
+        def find(n: str) -> str:
+            while parent.get(n, n) != n:
+                parent[n] = parent.get(parent[n], parent[n])
+                n = parent[n]
+            return n
+        roles: dict[str, dict[str, str]] = {}  # variable -> scope -> role
+        spans: dict[str, Span] = {}
+        for a, b, scope, span in self.signal_links:
+            for n in (a, b):
+                parent.setdefault(n, n)
+                roles.setdefault(n, {})[scope] = role(n, scope)
+                spans.setdefault(n, span)
+            ra, rb = find(a), find(b)
+            if ra != rb:
+                parent[ra] = rb
+        sets: dict[str, list[str]] = {}
+        for n in parent:
+            sets.setdefault(find(n), []).append(n)
+        bound = {eq.lhs.name for eqs in self.binding_equations.values() for eq in eqs
+                 if isinstance(eq.lhs, fx.Var)}
+        external: set[str] = set()
+        for eq in self.equations:
+            if eq.kind == "signal":
+                continue
+            for v in fx.variables(fx.sub(eq.lhs, eq.rhs)):
+                o = owner(v.name)
+                if o and eq.origin != o and not eq.origin.startswith(o + "."):
+                    external.add(v.name)  # an equation of an enclosing model sets it
+        given = bound | external
+        fed: set[str] = set()  # inputs of parts that receive a value through a connect
+        for members in sets.values():
+            # the set's source: a source in some connect and a sink in none (an input of a
+            # composite block is a sink seen from outside, so it passes the value on)
+            sources = [n for n in members if "source" in roles[n].values()
+                       and "sink" not in roles[n].values()]
+            if len(sources) > 1:
+                kinds = ", ".join(f"'{n}' ({variables[n].causality})" for n in sources[:4])
+                raise MdlcError(f"two signal sources are connected together: {kinds}; an output "
+                                "can drive several inputs, but each connection set needs exactly "
+                                "one output", spans[sources[1]])
+            if any(n in given for n in members):
+                fed.update(members)
+            elif sources:
+                fed.update(n for n in members if n != sources[0])
+        for name, var in variables.items():
+            if var.causality != "input" or var.variability in _PARAMETRIC:
+                continue
+            o = owner(name)
+            if not o or name in fed or name in given:
+                continue
+            where = self.component_spans.get(o) or var.span
+            if name in parent and "sink" in roles[name].values():
+                others = [n for n in sets[find(name)] if n != name]
+                raise MdlcError(f"input '{name}' is connected only to other inputs "
+                                f"({', '.join(others[:4])}), not to any output", spans[name])
+            raise MdlcError(f"input '{name}' is not connected: connect it to an output (or give "
+                            "it a value with an equation)", where)
+
+    # ------------------------------------------------------------ terminal graphs
+
+    def _branches(self, inst: Inst, exp: Expanded, own_equations: list[FlatEquation]) -> None:
+        edges = []
+        for br, scope in exp.branches:
+            ctx = Ctx(inst, scope)
+            across = self._branch_var(br.across, ctx)
+            through = self._branch_var(br.through, ctx)
+            ends = [self._branch_end(t, ctx, br) for t in (br.from_terminal, br.to_terminal)]
+            if None in ends:
+                # a disabled conditional connector is the domain's reference (a disabled
+                # `support` is the fixed housing); a branch left with both ends at the
+                # reference (a disabled `heatPort -> reference`) is dropped
+                ends = [REFERENCE if t is None else t for t in ends]
+                if ends[0] == ends[1]:
+                    continue
+            domains = {self.terminals[t].domain for t in ends if t != REFERENCE}
+            if len(domains) != 1:
+                raise MdlcError("a branch must join terminals of one energy domain", br.span)
+            domain = domains.pop()
+            edges.append(Edge(inst.path, domain, ends[0], ends[1], across, through,
+                              ElementKind.DISSIPATOR, br.span))
+        partners = _transformer_partners(edges, own_equations, self.variables)
+        for edge in edges:
+            kind = _classify(edge, edges, own_equations, self.variables)
+            self.edges.append(Edge(edge.component, edge.domain, edge.from_terminal,
+                                   edge.to_terminal, edge.across, edge.through, kind, edge.span,
+                                   partners.get(edge.across, "")))
+
+    def _branch_var(self, ref: ast.NameRef, ctx: Ctx) -> str:
+        v = self.flatten(ref, ctx)
+        if not isinstance(v, fx.Var) or v.der or \
+                self.variables[v.name].variability != "continuous":
+            raise MdlcError(f"'{ref.dotted}' must name a scalar variable of the component",
+                            ref.span)
+        return v.name
+
+    def _branch_end(self, ref: ast.NameRef | None, ctx: Ctx, br: ast.Branch) -> str | None:
+        if ref is None:
+            return REFERENCE
+        node = self.resolve(ref, ctx)
+        if node is None:
+            return None
+        if not isinstance(node, Inst) or node.path not in self.terminals:
+            raise MdlcError(f"'{ref.dotted}' is not a physical connector of this component",
+                            ref.span)
+        return node.path
+
+
+def multibody_marker(cls: ClassNode | None) -> str:
+    """The value of a class's `annotation(__mdlc_multibody = "Body")` (MultiBody
+    components and the Frame connector, read by the multibody stage), else ''."""
+    ann = cls.ast.annotation if cls is not None else None
+    if ann is None:
+        return ""
+    for arg in ann.modification.arguments:
+        m = arg.modification
+        if arg.name == ("__mdlc_multibody",) and m is not None and \
+                isinstance(m.binding, ast.StringLit):
+            return m.binding.value
+    return ""
+
+
+def _kind(t: Terminal | None) -> str:
+    return f"domain {t.domain.name}" if t else "a signal connector"
+
+
+# ============================================================ edge classification
+
+def _classify(edge: Edge, edges: list[Edge], equations: list[FlatEquation],
+              variables: dict[str, FlatVariable]) -> ElementKind:
+    """The element class of an edge, from its component's own equations.
+
+    A store is an edge whose across (or through) variable is differentiated.
+    Otherwise: if the equations can be solved for the other unknowns when the
+    through variable is given, but not when the across is given, the element
+    fixes its across (an across driver: source, short); the reverse is a
+    through driver (current source, open circuit); both is a dissipator.
+    """
+    if variables[edge.across].causality == "input":
+        return ElementKind.ACROSS_DRIVER  # e.g. a signal-controlled voltage source
+    if variables[edge.through].causality == "input":
+        return ElementKind.THROUGH_DRIVER
+    incid: list[set[fx.Var]] = [fx.variables(fx.sub(e.lhs, e.rhs)) for e in equations]
+    other_edges = {n for e in edges if e is not edge for n in (e.across, e.through)}
+    if _relates(edge.across, edge.through, incid, other_edges, variables):
+        return ElementKind.ACROSS_STORE
+    if _relates(edge.through, edge.across, incid, other_edges, variables):
+        return ElementKind.THROUGH_STORE
+    prefix = edge.component + "." if edge.component else ""
+    unknowns = sorted({v.name for s in incid for v in s if v.name.startswith(prefix)
+                       and variables.get(v.name) is not None
+                       and variables[v.name].variability == "continuous"
+                       and variables[v.name].causality != "input"})
+
+    def solvable(known: str) -> bool:
+        cols = {name: k for k, name in enumerate(n for n in unknowns if n != known)}
+        rows = [[cols[v.name] for v in s if v.name in cols] for s in incid]
+        eq_to_var, _ = maximum_matching(rows, len(cols))
+        return all(m >= 0 for m in eq_to_var)
+
+    across_given, through_given = solvable(edge.across), solvable(edge.through)
+    if through_given and not across_given:
+        return ElementKind.ACROSS_DRIVER
+    if across_given and not through_given:
+        return ElementKind.THROUGH_DRIVER
+    return ElementKind.DISSIPATOR
+
+
+def _relates(differentiated: str, target: str, incid: list[set[fx.Var]], blocked: set[str],
+             variables: dict[str, FlatVariable]) -> bool:
+    """Does der(differentiated) enter an equation with `target`, directly or through
+    the component's internal variables? That is a store: i = C*der(v), or
+    v = der(s), m*der(v) = f. A derivative that only feeds an output (a speed
+    sensor's w = der(phi)) or another edge (a pump's q = D*der(phi)) is not."""
+    start = fx.Var(differentiated, 1)
+    todo = [k for k, s in enumerate(incid) if start in s]
+    seen_eqs, seen_vars = set(todo), {differentiated}
+    while todo:
+        k = todo.pop()
+        names = {v.name for v in incid[k]}
+        if target in names:
+            return True
+        for name in names - seen_vars:
+            seen_vars.add(name)
+            var = variables.get(name)
+            if name in blocked or var is None or var.variability != "continuous" or \
+                    var.causality == "input":
+                continue
+            for j, s in enumerate(incid):
+                if j not in seen_eqs and any(v.name == name for v in s):
+                    seen_eqs.add(j)
+                    todo.append(j)
+    return False
+
+
+def _transformer_partners(edges: list[Edge], equations: list[FlatEquation],
+                          variables: dict[str, FlatVariable]) -> dict[str, str]:
+    """A component with two edges is a transformer-type two-port (ideal gear,
+    ideal transformer) when one of its equations relates just the two across
+    variables and another just the two through variables: across variable ->
+    the other edge's across variable, for both edges; else {}."""
+    if len(edges) != 2:
+        return {}
+    a, b = edges
+
+    def unknowns(e: FlatEquation) -> set[str]:
+        return {v.name for v in fx.variables(fx.sub(e.lhs, e.rhs))
+                if v.name in variables and variables[v.name].variability == "continuous"}
+    sets = [unknowns(e) for e in equations]
+    if {a.across, b.across} in sets and {a.through, b.through} in sets:
+        return {a.across: b.across, b.across: a.across}
+    return {}

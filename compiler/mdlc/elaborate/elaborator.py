@@ -1,0 +1,1026 @@
+"""The elaborator: instantiation of the component tree and flattening of its
+equations (MLS §5, §7, §8).
+
+Name lookup, extends with modifiers, modifier merging, short type classes,
+redeclarations, component arrays and array modifiers (`each`), conditional
+components, declared variables and their attributes, compile-time parameter
+values, expressions flattened to scalar ir.expr with dotted names ('R[3].i'),
+for-loops, if-equations (parameter conditions select a branch; changing
+conditions give If residuals) and the experiment annotation.
+
+Function classes (user_functions.py), when-clauses and algorithm sections
+(algorithms.py) and connections with terminal-graph edges (connections.py)
+are the other parts of the same Elaborator class, as mixins.
+"""
+from __future__ import annotations
+
+import math
+
+from ..ir import ast
+from ..ir import expr as fx
+from ..ir import functions as ff
+from ..ir.events import Assertion, WhenClause
+from ..ir.flat import (Connection, Domain, Edge, Experiment, FlatEquation, FlatModel,
+                       FlatVariable, ReplaceableChoice, Terminal)
+from ..ir.source import MdlcError, Span
+from ..library import BUILTIN_TYPES, ClassNode, Library
+from .algorithms import Algorithms
+from .connections import Connections, multibody_marker
+from .instances import (_NOT_AN_INSTANCE, ArrayInst, Ctx, Expanded, Inst, Mod, Node, Redeclare,
+                        _merge, _mod_from_ast)
+from .user_functions import UserFunctions, _Signature
+from .values import (_INTEGER_DIVISION, _PARAMETRIC, Value, _and, _arith, _der, _did_you_mean,
+                     _filled, _flat_list, _is_parametric, _map1, _map2, _matmul, _pairs,
+                     _shape)
+
+ATTRIBUTES = {"start", "fixed", "unit", "min", "max", "nominal", "quantity", "displayUnit",
+              "stateSelect", "unbounded"}
+
+_EVENT_CALLS = ("pre", "edge", "change", "sample", "initial", "terminal", "noEvent")
+
+
+class Elaborator(UserFunctions, Algorithms, Connections):
+    """ir.ast classes of a Library -> one FlatModel; run() is called once."""
+
+    def __init__(self, library: Library) -> None:
+        self.lib = library
+        self.expanded: dict[int, Expanded] = {}
+        self.variables: dict[str, FlatVariable] = {}
+        self.terminals: dict[str, Terminal] = {}
+        self.edges: list[Edge] = []
+        self.connections: list[Connection] = []
+        self.equations: list[FlatEquation] = []
+        self.initial_equations: list[FlatEquation] = []
+        self.components: list[str] = []
+        self.values: dict[str, float] = {}  # evaluated parameters
+        self.evaluating: set[str] = set()
+        self.domains: dict[str, Domain] = {}
+        self.binding_equations: dict[str, list[FlatEquation]] = {}
+        self.connector_domain: dict[int, Domain | None] = {}
+        self.choices: list[ReplaceableChoice] = []
+        # signal connections for the causality check: (var a, var b, scope, span), where
+        # scope is the path of the component whose equation section has the connect
+        self.signal_links: list[tuple[str, str, str, Span]] = []
+        self.component_spans: dict[str, Span] = {}
+        # MultiBody: (component path, marker) of classes annotated __mdlc_multibody, and
+        # connections of frame connectors (no energy domain: read by the multibody stage)
+        self.multibody_parts: list[tuple[str, str]] = []
+        self.frame_connections: list[Connection] = []
+        # events (ir.events) and user functions (ir.functions)
+        self.when_clauses: list[WhenClause] = []
+        self.assertions: list[Assertion] = []
+        self.functions: dict[str, ff.FlatFunction] = {}
+        self.functions_pending: set[str] = set()  # being elaborated (recursion check)
+        self.signatures: dict[str, _Signature] = {}
+
+    # ------------------------------------------------------------ driver
+
+    def run(self, model_name: str, span: Span | None, redeclare: dict[str, str]) -> FlatModel:
+        cls = self.lib.lookup(model_name, self.lib.root, span)
+        if cls.ast.kind == "package":
+            raise MdlcError(f"'{cls.qualified}' is a package, not a model", cls.ast.span)
+        if cls.ast.partial:
+            raise MdlcError(f"'{cls.qualified}' is partial and cannot be simulated", cls.ast.span)
+        top_mod = Mod()
+        for path, class_name in redeclare.items():
+            node = top_mod
+            for part in path.split("."):
+                node = node.sub.setdefault(part, Mod())
+            node.redeclare = Redeclare(class_name, cls, Span("<command line>", 0, 0))
+        top = Inst("", cls, top_mod, None, cls.parent)
+        self._init_inst(top)
+        self._instantiate_all(top)
+        self._equations_of(top)
+        self._check_signals()
+        self._mark_when_assigned()
+        for name, var in self.variables.items():
+            if var.variability in _PARAMETRIC:
+                self.param_value(name, var.span)  # every parameter's value at compile time
+        experiment = self._experiment(cls)
+        return FlatModel(name=cls.qualified, variables=self.variables, equations=self.equations,
+                         initial_equations=self.initial_equations, terminals=self.terminals,
+                         edges=self.edges, connections=self.connections,
+                         components=self.components, experiment=experiment, span=cls.ast.span,
+                         replaceables=self.choices, multibody_parts=self.multibody_parts,
+                         frame_connections=self.frame_connections,
+                         when_clauses=self.when_clauses, assertions=self.assertions,
+                         functions=self.functions)
+
+    def _mark_when_assigned(self) -> None:
+        """A variable assigned in a when-clause changes only at events: discrete."""
+        for clause in self.when_clauses:
+            for branch in clause.branches:
+                for action in branch.actions:
+                    if action.kind != "assign":
+                        continue
+                    var = self.variables[action.target]
+                    if var.variability == "continuous":
+                        var.variability = "discrete"
+                        if var.start is None:
+                            var.start = fx.ZERO
+
+    # ------------------------------------------------------------ classes
+
+    def expand(self, cls: ClassNode) -> Expanded:
+        key = id(cls)
+        if key in self.expanded:
+            return self.expanded[key]
+        self.expanded[key] = None  # type: ignore[assignment]  # cycle marker
+        cd = cls.ast
+        exp = Expanded([], [], [], [], [], cd.kind, None, [], (None, None), [])
+        if cd.short is not None:
+            sh = cd.short
+            if sh.base.dotted in BUILTIN_TYPES:
+                exp.builtin = sh.base.dotted
+            else:
+                base = self.lib.lookup(sh.base.dotted, cls.parent or self.lib.root, sh.base.span)
+                b = self._expand_checked(base, sh.base.span)
+                exp.components, exp.equations = list(b.components), list(b.equations)
+                exp.initial_equations, exp.branches = list(b.initial_equations), list(b.branches)
+                exp.algorithms = list(b.algorithms)
+                exp.initial_algorithms = list(b.initial_algorithms)
+                exp.extends_mods, exp.builtin = list(b.extends_mods), b.builtin
+                exp.short_mods, exp.short_prefixes = list(b.short_mods), b.short_prefixes
+                exp.dims = list(b.dims)
+            if sh.modification is not None:
+                exp.short_mods.append((sh.modification, cls.parent or self.lib.root))
+            exp.short_prefixes = (sh.variability or exp.short_prefixes[0],
+                                  sh.causality or exp.short_prefixes[1])
+            exp.dims = [(d, cls.parent or self.lib.root) for d in sh.dims] + exp.dims
+            self.expanded[key] = exp
+            return exp
+        for defn in cls.defs:
+            for ext in defn.extends:
+                base = self.lib.lookup(ext.base.dotted, cls.parent or self.lib.root, ext.base.span)
+                if base is cls:
+                    raise MdlcError(f"class '{cls.qualified}' extends itself", ext.span)
+                b = self._expand_checked(base, ext.span)
+                if b.builtin is not None:
+                    raise MdlcError("extending a builtin type is not supported here; use a "
+                                    "short class definition `type T = Real(...)`", ext.span)
+                exp.components += b.components
+                exp.equations += b.equations
+                exp.initial_equations += b.initial_equations
+                exp.branches += b.branches
+                exp.algorithms += b.algorithms
+                exp.initial_algorithms += b.initial_algorithms
+                exp.extends_mods += b.extends_mods
+                if ext.modification is not None:
+                    exp.extends_mods.append((ext.modification, cls))
+        for defn in cls.defs:
+            names = {c.name for c, _ in exp.components}
+            for comp in defn.components:
+                if comp.name in names:
+                    raise MdlcError(f"'{comp.name}' is declared twice in '{cls.qualified}'",
+                                    comp.span)
+                exp.components.append((comp, cls))
+            exp.equations += [(e, cls) for e in defn.equations]
+            exp.initial_equations += [(e, cls) for e in defn.initial_equations]
+            exp.branches += [(b, cls) for b in defn.branches]
+            exp.algorithms += [(a, cls) for a in defn.algorithms]
+            exp.initial_algorithms += [(a, cls) for a in defn.initial_algorithms]
+        self.expanded[key] = exp
+        return exp
+
+    def _expand_checked(self, cls: ClassNode, span: Span) -> Expanded:
+        exp = self.expand(cls)
+        if exp is None:
+            raise MdlcError(f"class '{cls.qualified}' inherits from itself", span)
+        return exp
+
+    # ------------------------------------------------------------ instances
+
+    def _init_inst(self, inst: Inst) -> None:
+        """Set up an instance of a class (not a builtin): its merged modifier."""
+        assert inst.cls is not None
+        exp = self.expand(inst.cls)
+        inst.expanded = exp
+        mod = inst.mod
+        for m, scope in reversed(exp.extends_mods):
+            mod = _merge(mod, _mod_from_ast(m, Ctx(inst, scope)))
+        inst.mod = mod
+        declared = {c.name for c, _ in exp.components}
+        for name, sub in mod.sub.items():
+            if name not in declared and not (sub.redeclare and
+                                             self.lib.find(name, inst.cls) is not None):
+                raise MdlcError(f"modifier '{name}' does not name an element of "
+                                f"'{inst.cls.qualified}'", sub.span,
+                                notes=_did_you_mean(name, declared))
+
+    def _instantiate_all(self, inst: Inst) -> None:
+        """Instantiate every component below inst (depth first, iteratively)."""
+        stack: list[Node] = [inst]
+        while stack:
+            node = stack.pop()
+            if node is None:
+                continue
+            if isinstance(node, ArrayInst):
+                stack.extend(reversed(node.elements))
+                continue
+            if node.cls is None or node.expanded is None or node.builtin:
+                continue
+            kids = [self.child(node, comp.name, comp.span) for comp, _ in node.expanded.components]
+            stack.extend(reversed(kids))
+
+    def child(self, inst: Inst, name: str, span: Span | None) -> Node:
+        if name in inst.children:
+            return inst.children[name]
+        assert inst.expanded is not None
+        decl, scope = next(((c, s) for c, s in inst.expanded.components if c.name == name),
+                           (None, None))
+        if decl is None or scope is None:
+            raise KeyError(name)
+        if name in inst.pending:
+            raise MdlcError(f"'{_join(inst.path, name)}' depends on itself", span or decl.span)
+        inst.pending.add(name)
+        try:
+            node = self._declare(inst, decl, scope)
+        finally:
+            inst.pending.discard(name)
+        inst.children[name] = node
+        return node
+
+    def _declare(self, parent: Inst, decl: ast.Component, scope: ClassNode) -> Node:
+        pctx = Ctx(parent, scope)
+        if decl.condition is not None:
+            if not self._structural_bool(decl.condition, pctx):
+                return None
+        path = _join(parent.path, decl.name)
+        outer = parent.mod.sub.get(decl.name, Mod())
+        tname = decl.type_name.dotted
+        cls, mod = self._replaceable(parent, decl, scope, outer, pctx, path)
+        if cls is None and tname not in BUILTIN_TYPES:
+            cls = self.lib.lookup(tname, scope, decl.type_name.span)
+        exp = self._expand_checked(cls, decl.type_name.span) if cls is not None else None
+        dims = [self._structural_int(d, pctx) if not isinstance(d, ast.Colon) else -1
+                for d in decl.dims]
+        if -1 in dims:
+            dims = self._sizes_from_binding(dims, mod, decl, parent)
+        if exp is not None and exp.dims:
+            dims = [self._structural_int(d, Ctx(None, s)) for d, s in exp.dims] + dims
+        builtin = tname if cls is None else (exp.builtin if exp else None)
+        variability = decl.variability or (exp.short_prefixes[0] if exp else None)
+        causality = decl.causality or (exp.short_prefixes[1] if exp else None)
+        prefixes = (variability, causality, decl.flow)
+        return self._make(path, dims, mod, decl, scope, cls, exp, builtin, prefixes, parent)
+
+    def _sizes_from_binding(self, dims: list[int], mod: Mod, decl: ast.Component,
+                            parent: Inst) -> list[int]:
+        """`Real b[:] = {1, 2}`: a size written ':' is the size of the bound value."""
+        if not mod.has_binding:
+            raise MdlcError(f"'{_join(parent.path, decl.name)}' is declared with size ':', so it "
+                            "needs a value that gives the size", decl.span)
+        shape = _shape(self._mod_value(mod))
+        if len(shape) < len(dims):
+            raise MdlcError(f"the value of '{_join(parent.path, decl.name)}' has {len(shape)} "
+                            f"dimension(s), the declaration {len(dims)}", decl.span)
+        out = []
+        for d, n in zip(dims, shape):
+            if d >= 0 and d != n:
+                raise MdlcError(f"the value of '{_join(parent.path, decl.name)}' has size {n} "
+                                f"where the declaration says {d}", decl.span)
+            out.append(n)
+        return out
+
+    def _replaceable(self, parent: Inst, decl: ast.Component, scope: ClassNode, outer: Mod,
+                     pctx: Ctx, path: str) -> tuple[ClassNode | None, Mod]:
+        """The class and merged modifier of a declaration, with redeclarations
+        applied: of the component itself, or of the local class it is typed by."""
+        own = _mod_from_ast(decl.modification, pctx)
+        first = decl.type_name.parts[0].ident
+        class_redecl = parent.mod.sub.get(first)
+        if outer.redeclare is not None:
+            if not decl.replaceable:
+                raise MdlcError(f"'{path}' is not replaceable (declare it 'replaceable' to "
+                                "allow a redeclaration)", outer.redeclare.span,
+                                notes=(f"declared at {decl.span}",))
+            default = self.lib.lookup(decl.type_name.dotted, scope, decl.type_name.span)
+            new = self._redeclared_class(outer.redeclare, decl, scope, pctx, default, path)
+            # MLS §7.3.2: the constraining clause's modifiers are kept, the
+            # original declaration's own modifiers are not
+            kept = _mod_from_ast(decl.constrainedby.modification, pctx) \
+                if decl.constrainedby is not None else Mod()
+            self.choices.append(ReplaceableChoice(path, default.qualified, new.qualified, True,
+                                                  outer.redeclare.span))
+            return new, _merge(outer, kept)
+        if class_redecl is not None and class_redecl.redeclare is not None and \
+                decl.type_name.parts[0].ident not in BUILTIN_TYPES:
+            local = self.lib.find(first, parent.cls) if parent.cls else None
+            if local is not None and local.ast.replaceable and len(decl.type_name.parts) == 1:
+                new = self._redeclared_class(class_redecl.redeclare, decl, scope, pctx, local,
+                                             path, local.ast.constrainedby)
+                extra = _mod_from_ast(class_redecl.redeclare.class_mod,
+                                      Ctx(None, class_redecl.redeclare.lexical))
+                self.choices.append(ReplaceableChoice(path, local.qualified, new.qualified, True,
+                                                      class_redecl.redeclare.span))
+                return new, _merge(outer, _merge(own, extra))
+            if local is not None and not local.ast.replaceable:
+                raise MdlcError(f"class '{local.qualified}' is not replaceable",
+                                class_redecl.redeclare.span)
+        if decl.replaceable:
+            default = self.lib.lookup(decl.type_name.dotted, scope, decl.type_name.span)
+            self.choices.append(ReplaceableChoice(path, default.qualified, default.qualified,
+                                                  False, decl.span))
+            if decl.constrainedby is not None:
+                # the constraining clause's modifiers apply to the default too
+                kept = _mod_from_ast(decl.constrainedby.modification, pctx)
+                return None, _merge(outer, _merge(kept, own))
+        return None, _merge(outer, own)
+
+    def _redeclared_class(self, red: "Redeclare", decl: ast.Component, scope: ClassNode,
+                          pctx: Ctx, default: ClassNode, path: str,
+                          class_constraint: ast.Constraint | None = None) -> ClassNode:
+        new = self.lib.lookup(red.type_name, red.lexical, red.span)
+        constraint = class_constraint or decl.constrainedby
+        if constraint is not None:
+            base = self.lib.lookup(constraint.base.dotted, default.parent or scope,
+                                   constraint.base.span)
+        else:
+            base = default  # without constrainedby the declared type constrains
+        self._check_fits(new, base, red.span, path)
+        return new
+
+    def _check_fits(self, new: ClassNode, base: ClassNode, span: Span, path: str) -> None:
+        """A redeclared class must have every element of its constraint, with
+        connectors of the same type (MLS §7.3.2 plug-compatibility, simplified)."""
+        have = {c.name: c for c, _ in self._expand_checked(new, span).components}
+        for comp, comp_scope in self._expand_checked(base, span).components:
+            if comp.protected:
+                continue
+            mine = have.get(comp.name)
+            if mine is None:
+                raise MdlcError(f"'{new.qualified}' cannot replace '{path}': it has no element "
+                                f"'{comp.name}' required by '{base.qualified}'", span,
+                                notes=(f"'{comp.name}' is declared at {comp.span}",))
+            kinds = (comp.variability or "", comp.causality or "", comp.flow)
+            if kinds != (mine.variability or "", mine.causality or "", mine.flow):
+                raise MdlcError(f"'{new.qualified}' cannot replace '{path}': its element "
+                                f"'{comp.name}' has other prefixes than in '{base.qualified}'",
+                                span)
+
+    def _make(self, path: str, dims: list[int], mod: Mod, decl: ast.Component,
+              scope: ClassNode, cls: ClassNode | None, exp: Expanded | None,
+              builtin: str | None, prefixes: tuple, parent: Inst) -> Node:
+        if dims:
+            n, rest = dims[0], dims[1:]
+            elems = []
+            for k in range(1, n + 1):
+                sub = _split_mod(self, mod, k, n, path)
+                elem_path = _add_index(path, k) if path.endswith("]") else f"{path}[{k}]"
+                elems.append(self._make(elem_path, rest, sub, decl, scope, cls, exp, builtin,
+                                        prefixes, parent))
+            return ArrayInst(path, elems)
+        inst = Inst(path, cls, mod, decl, scope, builtin=builtin, prefixes=prefixes)
+        if builtin is not None:
+            attrs = Mod()
+            if exp is not None:
+                for m, s in reversed(exp.short_mods):
+                    attrs = _merge(attrs, _mod_from_ast(m, Ctx(None, s)))
+            attrs = _merge(mod, attrs)
+            for name, sub in attrs.sub.items():
+                if name not in ATTRIBUTES:
+                    raise MdlcError(f"'{name}' is not an attribute of {builtin} "
+                                    f"(known: {', '.join(sorted(ATTRIBUTES))})", sub.span)
+            inst.attrs = attrs
+            self._variable(inst, decl)
+        else:
+            self._init_inst(inst)
+            self._terminal(inst)
+            self.component_spans[path] = decl.span
+            if exp is not None and exp.kind not in ("package", "function", "connector"):
+                self.components.append(path)
+                marker = multibody_marker(inst.cls)
+                if marker:
+                    self.multibody_parts.append((path, marker))
+        return inst
+
+    def _variable(self, inst: Inst, decl: ast.Component) -> None:
+        variability, causality, flow = inst.prefixes
+        attrs = inst.attrs or Mod()
+        kind = inst.builtin or "Real"
+        if kind == "String":
+            return  # strings only appear in annotations and messages
+        if variability in _PARAMETRIC:
+            var_kind = variability
+        elif variability == "discrete" or kind in ("Integer", "Boolean"):
+            var_kind = "discrete"  # changes only at events
+        else:
+            var_kind = "continuous"
+        var = FlatVariable(
+            name=inst.path, variability=var_kind,
+            causality=causality or "local", type=kind, span=decl.span,
+            description=decl.description)
+        if attrs.has_binding:
+            var.binding = self._scalar(self._mod_value(attrs), attrs.span or decl.span)
+        for name in ("start", "nominal", "min", "max", "fixed", "unit"):
+            sub = attrs.sub.get(name)
+            if sub is None or not sub.has_binding:
+                continue
+            if name == "unit":
+                if sub.binding is not None and isinstance(sub.binding, ast.StringLit):
+                    var.unit = sub.binding.value
+                continue
+            val = self._scalar(self._mod_value(sub), sub.span or decl.span)
+            if name == "start":
+                var.start = val
+            elif name == "fixed":
+                var.fixed = bool(self.eval_number(val, sub.span))
+            else:
+                setattr(var, name, self.eval_number(val, sub.span))
+        if var.variability in ("parameter", "constant") and var.binding is None:
+            if var.start is not None:
+                var.binding = var.start  # Modelica: a parameter without binding takes its start
+            elif var.variability == "constant":
+                raise MdlcError(f"constant '{inst.path}' has no value", decl.span)
+            else:
+                var.binding = fx.ZERO  # Modelica's default start value
+        if var.variability == "discrete" and var.start is None:
+            var.start = fx.ZERO  # Modelica's default start: 0, false
+        if var.variability in ("continuous", "discrete") and var.binding is not None:
+            # `Real y = expr;` is an equation of the component that declares y
+            owner = inst.path.rsplit(".", 1)[0] if "." in inst.path else ""
+            self.binding_equations.setdefault(owner, []).append(
+                FlatEquation(fx.Var(inst.path), var.binding, owner, decl.span))
+            var.binding = None
+        self.variables[inst.path] = var
+
+    def _terminal(self, inst: Inst) -> None:
+        """A physical connector instance (one across, one flow variable) is a terminal."""
+        exp = inst.expanded
+        if exp is None or exp.kind != "connector":
+            return
+        domain = self._domain(inst.cls)  # type: ignore[arg-type]
+        if domain is None:
+            return
+        component = inst.path.rsplit(".", 1)[0] if "." in inst.path else ""
+        self.terminals[inst.path] = Terminal(inst.path, domain, component, inst.decl.span
+                                             if inst.decl else Span("", 0, 0))
+        across = self.child(inst, domain.across, None)
+        through = self.child(inst, domain.through, None)
+        if isinstance(across, Inst) and across.path in self.variables:
+            self.variables[across.path].is_connector_across = True
+        if isinstance(through, Inst) and through.path in self.variables:
+            self.variables[through.path].is_connector_through = True
+
+    def _domain(self, cls: ClassNode) -> Domain | None:
+        key = id(cls)
+        if key not in self.connector_domain:
+            self.connector_domain[key] = self._find_domain(cls)
+        return self.connector_domain[key]
+
+    def _find_domain(self, cls: ClassNode) -> Domain | None:
+        exp = self.expand(cls)
+        flows = [c for c, _ in exp.components if c.flow]
+        others = [c for c, _ in exp.components if not c.flow and c.variability is None]
+        if not flows:
+            return None
+        if len(flows) != 1 or len(others) != 1 or flows[0].dims or others[0].dims:
+            raise MdlcError(f"connector '{cls.qualified}' must have exactly one across and one "
+                            f"flow variable to define an energy domain", cls.ast.span)
+        key = f"{others[0].name}/{flows[0].name}/{others[0].type_name.dotted}/" \
+              f"{flows[0].type_name.dotted}"
+        while cls.ast.short is not None:  # `PositivePin = Pin` belongs to Pin's domain
+            cls = self.lib.lookup(cls.ast.short.base.dotted, cls.parent or self.lib.root,
+                                  cls.ast.span)
+        if key not in self.domains:
+            self.domains[key] = Domain(cls.qualified, others[0].name, flows[0].name)
+        return self.domains[key]
+
+    # ------------------------------------------------------------ parameters
+
+    def _mod_value(self, mod: Mod) -> Value:
+        if mod.flat is not None:
+            return mod.flat
+        assert mod.binding is not None and mod.ctx is not None
+        mod.flat = self.flatten(mod.binding, mod.ctx)
+        return mod.flat
+
+    def param_value(self, name: str, span: Span | None) -> float:
+        if name in self.values:
+            return self.values[name]
+        var = self.variables[name]
+        if var.variability not in _PARAMETRIC:
+            raise MdlcError(f"'{name}' is not a parameter, but its value is needed when the "
+                            f"model is compiled", span)
+        if var.binding is None:
+            raise MdlcError(f"parameter '{name}' has no value", var.span)
+        if name in self.evaluating:
+            raise MdlcError(f"the value of parameter '{name}' depends on itself", var.span)
+        self.evaluating.add(name)
+        try:
+            value = self.eval_number(var.binding, span or var.span)
+        finally:
+            self.evaluating.discard(name)
+        var.value = value
+        self.values[name] = value
+        return value
+
+    def eval_number(self, e: fx.Expr, span: Span | None) -> float:
+        def lookup(v: fx.Var) -> float:
+            if v.der:
+                raise MdlcError("der() in a parameter expression", span)
+            if v.name not in self.variables:
+                raise MdlcError(f"unknown variable '{v.name}'", span)
+            return self.param_value(v.name, span)
+        if fx.depends_on_time(e):
+            raise MdlcError("this value must be known when the model is compiled, but it "
+                            "depends on time", span)
+        try:
+            return fx.evaluate(e, lookup, 0.0, lambda f, a: self._run_function(f, a, span))
+        except (ZeroDivisionError, ValueError, OverflowError, TypeError) as err:
+            raise MdlcError(f"cannot evaluate {fx.to_text(e)}: {err}", span) from None
+
+
+    def _mark_structural(self, e: fx.Expr) -> None:
+        for v in fx.variables(e):
+            var = self.variables.get(v.name)
+            if var is not None and not var.structural:
+                var.structural = True
+                if var.binding is not None:
+                    self._mark_structural(var.binding)
+
+    def _structural_number(self, node: ast.Expr, ctx: Ctx) -> float:
+        e = self._scalar(self.flatten(node, ctx), node.span)
+        value = self.eval_number(e, node.span)
+        self._mark_structural(e)
+        return value
+
+    def _structural_int(self, node: ast.Expr, ctx: Ctx) -> int:
+        value = self._structural_number(node, ctx)
+        if value != int(value) or value < 0:
+            raise MdlcError(f"an array size must be a non-negative integer, got {value:g}",
+                            node.span)
+        return int(value)
+
+    def _structural_bool(self, node: ast.Expr, ctx: Ctx) -> bool:
+        return bool(self._structural_number(node, ctx))
+
+    # ------------------------------------------------------------ expressions
+
+    def flatten(self, node: ast.Expr, ctx: Ctx) -> Value:
+        f = lambda n: self.flatten(n, ctx)  # noqa: E731
+        if isinstance(node, ast.Number):
+            return fx.Num(float(node.value))
+        if isinstance(node, ast.BoolLit):
+            return fx.Num(1.0 if node.value else 0.0)
+        if isinstance(node, ast.NameRef):
+            return self._name(node, ctx)
+        if isinstance(node, ast.Unary):
+            val = f(node.operand)
+            if node.op == "-":
+                return _map1(fx.neg, val)
+            if node.op == "not":
+                return _map1(fx.Not, val)
+            return val
+        if isinstance(node, ast.Binary):
+            return self._binary(node, f(node.left), f(node.right))
+        if isinstance(node, ast.IfExpr):
+            out = f(node.else_value)
+            for cond, value in reversed(node.branches):
+                c = self._scalar(f(cond), cond.span)
+                out = _map2(lambda a, b, c=c: fx.If(c, a, b), f(value), out, node.span)
+            return out
+        if isinstance(node, ast.ArrayLit):
+            return [f(e) for e in node.elements]
+        if isinstance(node, ast.MatrixLit):
+            return [[self._scalar(f(e), e.span) for e in row] for row in node.rows]
+        if isinstance(node, ast.ArrayComp):
+            return self._comprehension(node, ctx)
+        if isinstance(node, ast.Range):
+            return [fx.Num(v) for v in self._range(node, ctx)]
+        if isinstance(node, ast.Call):
+            return self._call(node, ctx)
+        if isinstance(node, ast.StringLit):
+            raise MdlcError("a string cannot be used in an equation", node.span)
+        raise MdlcError("this expression is not supported here", node.span)
+
+    def _comprehension(self, node: ast.ArrayComp, ctx: Ctx) -> Value:
+        def build(k: int, c: Ctx) -> Value:
+            if k == len(node.iterators):
+                return self.flatten(node.element, c)
+            it = node.iterators[k]
+            values = self._iter_values(it, c)
+            return [build(k + 1, c.with_loop(it.name, v)) for v in values]
+        return build(0, ctx)
+
+    def _iter_values(self, it: ast.ForIndex, ctx: Ctx) -> list[float]:
+        if it.range is None:
+            raise MdlcError(f"for-index '{it.name}' needs a range ('in 1:N')", it.span)
+        if isinstance(it.range, ast.Range):
+            return self._range(it.range, ctx)
+        val = self.flatten(it.range, ctx)
+        return [self._structural_value(e, it.span) for e in _flat_list(val)]
+
+    def _structural_value(self, e: fx.Expr, span: Span) -> float:
+        value = self.eval_number(e, span)
+        self._mark_structural(e)
+        return value
+
+    def _range(self, node: ast.Range, ctx: Ctx) -> list[float]:
+        start = self._structural_number(node.start, ctx)
+        stop = self._structural_number(node.stop, ctx)
+        step = self._structural_number(node.step, ctx) if node.step is not None else 1.0
+        if step == 0:
+            raise MdlcError("range step is zero", node.span)
+        n = int(math.floor((stop - start) / step + 1e-9)) + 1
+        return [start + k * step for k in range(max(n, 0))]
+
+    def _binary(self, node: ast.Binary, a: Value, b: Value) -> Value:
+        op = node.op
+        if op in ("+", "-", ".+", ".-"):
+            o = op[-1]
+            return _map2(lambda x, y: fx.add(x, y) if o == "+" else fx.sub(x, y), a, b, node.span)
+        if op in (".*", "./", ".^") or (op in ("/", "^") and not isinstance(b, list)):
+            o = op[-1]
+            return _map2(lambda x, y: _arith(o, x, y), a, b, node.span)
+        if op == "*":
+            if isinstance(a, list) and isinstance(b, list):
+                return _matmul(a, b, node.span)
+            return _map2(lambda x, y: _arith("*", x, y), a, b, node.span)
+        if op in ("<", "<=", ">", ">=", "==", "<>"):
+            return fx.Compare(op, self._scalar(a, node.span), self._scalar(b, node.span))
+        if op in ("and", "or"):
+            return _map2(lambda x, y: fx.Logic(op, x, y), a, b, node.span)
+        raise MdlcError(f"operator '{op}' is not supported on these operands", node.span)
+
+    def _call(self, node: ast.Call, ctx: Ctx) -> Value:
+        name = node.func.dotted
+        args = node.args
+        f = lambda n: self.flatten(n, ctx)  # noqa: E731
+        if name == "der":
+            self._nargs(node, 1)
+            return _map1(_der, f(args[0]))
+        if name in ("smooth", "homotopy"):
+            return f(args[-1] if name == "smooth" else args[0])
+        if name in _EVENT_CALLS:
+            return self._event_call(node, ctx)
+        if name == "size":
+            arr = f(args[0])
+            dims = _shape(arr)
+            if len(args) == 1:
+                return [fx.Num(float(d)) for d in dims]
+            k = int(self._structural_number(args[1], ctx))
+            if not 1 <= k <= len(dims):
+                raise MdlcError(f"size(..., {k}): the array has {len(dims)} dimension(s)",
+                                node.span)
+            return fx.Num(float(dims[k - 1]))
+        if name in ("sum", "product"):
+            self._nargs(node, 1)
+            items = _flat_list(f(args[0]))
+            out: fx.Expr = fx.Num(0.0 if name == "sum" else 1.0)
+            for e in items:
+                out = fx.add(out, e) if name == "sum" else _arith("*", out, e)
+            return out
+        if name in ("min", "max") and len(args) == 1:
+            items = _flat_list(f(args[0]))
+            out = items[0]
+            for e in items[1:]:
+                out = fx.Call(name, (out, e))
+            return out
+        if name in ("zeros", "ones", "fill"):
+            value = fx.Num(0.0 if name == "zeros" else 1.0)
+            dims_args = args
+            if name == "fill":
+                value, dims_args = self._scalar(f(args[0]), args[0].span), args[1:]
+            dims = [self._structural_int(d, ctx) for d in dims_args]
+            return _filled(value, dims)
+        if name in ("integer", "Integer"):
+            self._nargs(node, 1)
+            return _map1(lambda e: fx.Call("floor", (e,)), f(args[0]))
+        if name in ("div", "mod", "rem"):
+            self._nargs(node, 2)
+            return _map2(_INTEGER_DIVISION[name], f(args[0]), f(args[1]), node.span)
+        if name == "abs" and len(args) == 1:
+            return _map1(lambda e: fx.Call("abs", (e,)), f(args[0]))
+        if name in fx.FUNCTIONS:
+            self._nargs(node, fx.FUNCTIONS[name])
+            vals = [f(a) for a in args]
+            if len(vals) == 1:
+                return _map1(lambda e: fx.Call(name, (e,)), vals[0])
+            return _map2(lambda x, y: fx.Call(name, (x, y)), vals[0], vals[1], node.span)
+        cls = self.lib.find(name, ctx.lexical)
+        if cls is not None and cls.ast.kind == "function":
+            return self._user_call(cls, node, ctx)
+        raise MdlcError(f"unknown function '{name}'", node.func.span)
+
+    def _event_call(self, node: ast.Call, ctx: Ctx) -> Value:
+        """pre, edge, change, sample, initial, terminal, noEvent (MLS §3.7.3)."""
+        name = node.func.dotted
+        args = node.args
+        if name in ("initial", "terminal"):
+            self._nargs(node, 0)
+            return fx.Call(name, ())
+        if name == "sample":
+            self._nargs(node, 2)
+            start, interval = (self._scalar(self.flatten(a, ctx), a.span) for a in args)
+            return fx.Call("sample", (start, interval))
+        self._nargs(node, 1)
+        val = self.flatten(args[0], ctx)
+        if name == "noEvent":
+            return _map1(lambda e: fx.Call("noEvent", (e,)), val)
+
+        def pre(e: fx.Expr) -> fx.Expr:
+            if not isinstance(e, fx.Var) or e.der:
+                raise MdlcError(f"{name}() needs a variable as its argument", args[0].span)
+            var = self.variables.get(e.name)
+            if var is not None and var.variability in _PARAMETRIC:
+                return e  # a parameter never changes: pre(p) = p
+            return fx.Call("pre", (e,))
+        if name == "pre":
+            return _map1(pre, val)
+        if name == "edge":
+            return _map1(lambda e: fx.Logic("and", e, fx.Not(pre(e))), val)
+        return _map1(lambda e: fx.Compare("<>", e, pre(e)), val)  # change
+
+    def _nargs(self, node: ast.Call, n: int) -> None:
+        if len(node.args) != n or node.named_args:
+            raise MdlcError(f"{node.func.dotted}() takes {n} argument(s), got {len(node.args)}",
+                            node.span)
+
+    def _scalar(self, v: Value, span: Span | None) -> fx.Expr:
+        if isinstance(v, list):
+            raise MdlcError("expected a scalar here, got an array", span)
+        return v
+
+    # ------------------------------------------------------------ names
+
+    def _name(self, ref: ast.NameRef, ctx: Ctx) -> Value:
+        first = ref.parts[0]
+        if first.ident in ctx.loop and len(ref.parts) == 1:
+            if first.subscripts:
+                raise MdlcError(f"for-index '{first.ident}' cannot be subscripted", ref.span)
+            return fx.Num(ctx.loop[first.ident])
+        if ctx.locals is not None and first.ident in ctx.locals:
+            if len(ref.parts) != 1:
+                raise MdlcError(f"'{first.ident}' is a variable of the function, it has no "
+                                "elements", ref.span)
+            value = ctx.locals[first.ident]
+            if first.subscripts:
+                value = self._subscript(value, first.subscripts, ctx, ref)
+            return value
+        if first.ident == "time" and len(ref.parts) == 1:
+            if ctx.locals is not None:
+                raise MdlcError("'time' cannot be used in a function; pass it as an input",
+                                ref.span)
+            return fx.TIME
+        node = self.resolve(ref, ctx)
+        if node is not _NOT_AN_INSTANCE:
+            return self._node_value(node, ref)
+        return self._class_constant(ref, ctx)
+
+    def resolve(self, ref: ast.NameRef, ctx: Ctx) -> Node | object:
+        """The instance(s) a component reference names, or _NOT_AN_INSTANCE."""
+        if ctx.inst is None or ctx.inst.expanded is None:
+            return _NOT_AN_INSTANCE
+        node: Node | list = ctx.inst
+        for k, part in enumerate(ref.parts):
+            node = self._select_child(node, part.ident, ref, k == 0)
+            if node is _NOT_AN_INSTANCE:
+                return node
+            if part.subscripts:
+                node = self._subscript(node, part.subscripts, ctx, ref)
+        return node
+
+    def _select_child(self, node, ident: str, ref: ast.NameRef, first: bool):
+        if isinstance(node, list):
+            return [self._select_child(n, ident, ref, first) for n in node]
+        if isinstance(node, ArrayInst):
+            return [self._select_child(n, ident, ref, first) for n in node.elements]
+        if node is None:
+            raise MdlcError(f"'{ref.dotted}' refers to a disabled conditional component",
+                            ref.span)
+        if node.expanded is None:
+            raise MdlcError(f"'{node.path}' has no element '{ident}'", ref.span)
+        try:
+            return self.child(node, ident, ref.span)
+        except KeyError:
+            if first:
+                return _NOT_AN_INSTANCE
+            names = {c.name for c, _ in node.expanded.components}
+            raise MdlcError(f"'{node.path or node.cls.qualified}' has no element '{ident}'",
+                            ref.span, notes=_did_you_mean(ident, names)) from None
+
+    def _subscript(self, node, subs: tuple, ctx: Ctx, ref: ast.NameRef):
+        for sub in subs:
+            node = self._index_one(node, sub, ctx, ref)
+        return node
+
+    def _index_one(self, node, sub, ctx: Ctx, ref: ast.NameRef):
+        elements = node.elements if isinstance(node, ArrayInst) else node
+        if not isinstance(elements, list):
+            raise MdlcError(f"'{ref.dotted}' is not an array", ref.span)
+        if isinstance(sub, ast.Colon):
+            return list(elements)
+        val = self.flatten(sub, ctx)
+        indices = _flat_list(val) if isinstance(val, list) else [val]
+        picked = []
+        for e in indices:
+            k = self._structural_value(e, sub.span)
+            if k != int(k) or not 1 <= k <= len(elements):
+                raise MdlcError(f"index {k:g} is out of range 1:{len(elements)} for "
+                                f"'{ref.dotted}'", sub.span)
+            picked.append(elements[int(k) - 1])
+        return picked if isinstance(val, list) else picked[0]
+
+    def _node_value(self, node, ref: ast.NameRef) -> Value:
+        if isinstance(node, list):
+            return [self._node_value(n, ref) for n in node]
+        if isinstance(node, ArrayInst):
+            return [self._node_value(n, ref) for n in node.elements]
+        if node is None:
+            raise MdlcError(f"'{ref.dotted}' refers to a disabled conditional component",
+                            ref.span)
+        if node.builtin is None:
+            raise MdlcError(f"'{ref.dotted}' is a component, not a variable", ref.span)
+        if node.path not in self.variables:
+            raise MdlcError(f"'{ref.dotted}' cannot be used in an expression", ref.span)
+        return fx.Var(node.path)
+
+    def _class_constant(self, ref: ast.NameRef, ctx: Ctx) -> Value:
+        """A reference such as `Constants.pi`: a constant declared in a class."""
+        parts = [p.ident for p in ref.parts]
+        for split in range(len(parts) - 1, 0, -1):
+            cls = self.lib.find(".".join(parts[:split]), ctx.lexical)
+            if cls is None:
+                continue
+            if len(parts) - split != 1:
+                break
+            exp = self.expand(cls)
+            decl = next((c for c, _ in exp.components if c.name == parts[split]), None)
+            if decl is None or decl.variability != "constant" or decl.modification is None \
+                    or decl.modification.binding is None:
+                break
+            return self.flatten(decl.modification.binding, Ctx(None, cls))
+        names = {c.name for c, _ in ctx.inst.expanded.components} if ctx.inst and \
+            ctx.inst.expanded else set()
+        raise MdlcError(f"unknown name '{ref.dotted}'", ref.span,
+                        notes=_did_you_mean(parts[0], names | set(ctx.loop)))
+
+    # ------------------------------------------------------------ equations
+
+    def _equations_of(self, top: Inst) -> None:
+        stack: list[Node] = [top]
+        while stack:
+            node = stack.pop()
+            if node is None:
+                continue
+            if isinstance(node, ArrayInst):
+                stack.extend(reversed(node.elements))
+                continue
+            if node.expanded is None or node.builtin is not None:
+                continue
+            exp = node.expanded
+            start = len(self.equations)
+            kind = "user" if node.path == "" else "terminal"
+            for beq in self.binding_equations.get(node.path, []):
+                self.equations.append(FlatEquation(beq.lhs, beq.rhs, beq.origin, beq.span, kind))
+            for eq, scope in exp.equations:
+                self._equation(eq, Ctx(node, scope), node.path, self.equations, kind)
+            for eq, scope in exp.initial_equations:
+                self._equation(eq, Ctx(node, scope), node.path, self.initial_equations,
+                               "initial")
+            for alg, scope in exp.algorithms:
+                self._algorithm(alg, Ctx(node, scope), node.path, self.equations, kind)
+            for alg, _ in exp.initial_algorithms:
+                raise MdlcError("initial algorithm sections are not supported; write initial "
+                                "equations instead", alg.span)
+            if exp.branches:
+                self._branches(node, exp, self.equations[start:])
+            stack.extend(reversed([node.children[c.name] for c, _ in exp.components
+                                   if c.name in node.children]))
+
+    def _equation(self, eq: ast.Equation, ctx: Ctx, origin: str,
+                  out: list[FlatEquation], kind: str) -> None:
+        if isinstance(eq, ast.SimpleEquation):
+            lhs = self.flatten(eq.lhs, ctx)
+            rhs = self.flatten(eq.rhs, ctx)
+            for l, r in _pairs(lhs, rhs, eq.span):
+                out.append(FlatEquation(l, r, origin, eq.span, kind))
+        elif isinstance(eq, ast.ConnectEquation):
+            self._connect(eq, ctx, out)
+        elif isinstance(eq, ast.ForEquation):
+            self._for(eq, 0, ctx, origin, out, kind)
+        elif isinstance(eq, ast.IfEquation):
+            self._if_equation(eq, ctx, origin, out, kind)
+        elif isinstance(eq, ast.CallEquation):
+            name = eq.call.func.dotted
+            if name == "assert":
+                cond, message, level = self._assert_args(eq.call, ctx)
+                self.assertions.append(Assertion(cond, message, level, origin, eq.span))
+                return
+            if name in ("reinit", "terminate"):
+                raise MdlcError(f"{name}() may only be used inside a when-clause", eq.span)
+            raise MdlcError(f"'{name}(...)' is not supported as an equation", eq.span)
+        elif isinstance(eq, ast.WhenEquation):
+            if kind == "initial":
+                raise MdlcError("a when-clause cannot be an initial equation; use "
+                                "`when initial() then` in an equation section", eq.span)
+            self.when_clauses.append(self._when_clause(eq.branches, ctx, origin, eq.span,
+                                                       "when-equation"))
+        else:
+            raise MdlcError("unsupported equation", getattr(eq, "span", None))
+
+    def _for(self, eq: ast.ForEquation, k: int, ctx: Ctx, origin: str,
+             out: list[FlatEquation], kind: str) -> None:
+        if k == len(eq.indices):
+            for body in eq.body:
+                self._equation(body, ctx, origin, out, kind)
+            return
+        it = eq.indices[k]
+        for value in self._iter_values(it, ctx):
+            self._for(eq, k + 1, ctx.with_loop(it.name, value), origin, out, kind)
+
+    def _if_equation(self, eq: ast.IfEquation, ctx: Ctx, origin: str,
+                     out: list[FlatEquation], kind: str) -> None:
+        conds = [self._scalar(self.flatten(c, ctx), c.span) for c, _ in eq.branches]
+        if all(_is_parametric(c, self.variables) for c in conds):
+            for (c_ast, body), c in zip(eq.branches, conds):
+                if self._structural_value(c, c_ast.span):
+                    for e in body:
+                        self._equation(e, ctx, origin, out, kind)
+                    return
+            for e in eq.else_body:
+                self._equation(e, ctx, origin, out, kind)
+            return
+        # conditions that change during simulation: equal equation counts per branch
+        bodies = []
+        not_before: fx.Expr | None = None  # none of the earlier conditions holds
+        for k, body in enumerate([b for _, b in eq.branches] + [eq.else_body]):
+            part: list[FlatEquation] = []
+            n_when, n_assert = len(self.when_clauses), len(self.assertions)
+            for e in body:
+                self._equation(e, ctx, origin, part, kind)
+            if len(self.when_clauses) != n_when:
+                raise MdlcError("a when-clause cannot be inside an if-equation whose condition "
+                                "changes during simulation", self.when_clauses[n_when].span)
+            here = conds[k] if k < len(conds) else None
+            guard = _and(not_before, here)
+            if guard is not None:  # the assertion holds only where its branch is active
+                for j in range(n_assert, len(self.assertions)):
+                    a = self.assertions[j]
+                    self.assertions[j] = Assertion(fx.Logic("or", fx.Not(guard), a.condition),
+                                                   a.message, a.level, a.origin, a.span)
+            if here is not None:
+                not_before = _and(not_before, fx.Not(here))
+            bodies.append(part)
+        counts = {len(b) for b in bodies}
+        if len(counts) != 1:
+            raise MdlcError("the branches of this if-equation have different numbers of "
+                            f"equations ({', '.join(str(len(b)) for b in bodies)}); with a "
+                            "condition that changes during simulation they must be equal",
+                            eq.span)
+        for k in range(counts.pop()):
+            residual = fx.sub(bodies[-1][k].lhs, bodies[-1][k].rhs)
+            for c, body in reversed(list(zip(conds, bodies[:-1]))):
+                residual = fx.If(c, fx.sub(body[k].lhs, body[k].rhs), residual)
+            out.append(FlatEquation(fx.ZERO, residual, origin, eq.span, kind))
+
+    # ------------------------------------------------------------ annotation
+
+    def _experiment(self, cls: ClassNode) -> Experiment:
+        ann = cls.ast.annotation
+        values: dict[str, float] = {}
+        if ann is not None:
+            for arg in ann.modification.arguments:
+                if arg.name == ("experiment",) and arg.modification is not None:
+                    for sub in arg.modification.arguments:
+                        m = sub.modification
+                        if m is not None and m.binding is not None:
+                            e = self._scalar(self.flatten(m.binding, Ctx(None, cls)), sub.span)
+                            values[sub.name[0]] = self.eval_number(e, sub.span)
+        start = values.get("StartTime", 0.0)
+        stop = values.get("StopTime", 1.0)
+        if stop <= start:
+            raise MdlcError(f"experiment StopTime ({stop:g}) must be after StartTime "
+                            f"({start:g})", ann.span if ann else None)
+        return Experiment(start, stop, values.get("Interval"), values.get("Tolerance", 1e-6))
+
+
+def _join(prefix: str, name: str) -> str:
+    return f"{prefix}.{name}" if prefix else name
+
+
+def _add_index(path: str, k: int) -> str:
+    """'x[2]' + 3 -> 'x[2,3]' for the elements of a multi-dimensional array."""
+    return f"{path[:-1]},{k}]"
+
+
+def _split_mod(el: Elaborator, mod: Mod, k: int, n: int, path: str) -> Mod:
+    """The modifier of element k (1-based) of an array of n: array values are
+    split, `each` values are copied (MLS §7.2.5)."""
+    out = Mod(each=mod.each, span=mod.span)
+    if mod.has_binding:
+        if mod.each:
+            out.binding, out.ctx, out.flat = mod.binding, mod.ctx, mod.flat
+        else:
+            val = el._mod_value(mod)
+            if not isinstance(val, list):
+                raise MdlcError(f"the modifier of array '{path}' needs {n} values (an array) "
+                                f"or 'each'", mod.span)
+            if len(val) != n:
+                raise MdlcError(f"the modifier of array '{path}' has {len(val)} values for "
+                                f"{n} elements", mod.span)
+            out.flat = val[k - 1]
+    for name, sub in mod.sub.items():
+        out.sub[name] = _split_mod(el, sub, k, n, path)
+    return out
