@@ -31,8 +31,15 @@ CFLAGS = WARNINGS + ["-O2"]  # the runtime: small, hot
 # dead-store elimination and dominator optimizations are skipped: every store
 # to v[] is live and casadi already removed common subexpressions, while those
 # two passes took 60% of gcc's time on a 5000-section ladder (58 s -> 22 s).
+# For the same reason full redundancy elimination (whose alias walks over the
+# long runs of v[] stores are quadratic), RTL dead-store elimination and
+# unbounded CSE tables are left out: on the 1000-section RC circuit gcc went
+# from 10.7 s to 5.1 s CPU for a simulator 5% slower, with identical results.
 MODEL_OPT = "1"
-MODEL_OPT_FLAGS = {"0": ["-O0"], "1": ["-O1", "-fno-tree-dse", "-fno-tree-dominator-opts"],
+MODEL_OPT_FLAGS = {"0": ["-O0"],
+                   "1": ["-O1", "-fno-tree-dse", "-fno-tree-dominator-opts", "-fno-tree-fre",
+                         "-fno-dse", "--param=max-cselib-memory-locations=50",
+                         "--param=max-cse-insns=100"],
                    "2": ["-O2"]}
 
 

@@ -5,12 +5,19 @@ this file only calls them in order, times them and keeps their products.
 """
 from __future__ import annotations
 
+import dataclasses
 import gc
+import hashlib
+import os
+import pickle
+import sys
+import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import codegen
+from . import __version__, codegen
+from .build import cache_dir
 from .elaborate import elaborate
 from .functions import attach_functions, functions as inline_functions
 from .events import events
@@ -71,13 +78,13 @@ def load(path: str, include: list[str] | None = None, model: str | None = None,
             if not directory.is_dir():
                 raise MdlcError(f"library folder '{directory}' does not exist")
             for f in mdl_files(directory):
-                _add_file(library, f)
+                _add_file(library, f, cached=True)
         main = _add_file(library, Path(path))
     name = model or _default_model(main, path)
     return Compilation(library, name, main, timings=timings)
 
 
-def _add_file(library: Library, path: Path) -> ast.StoredDefinition:
+def _add_file(library: Library, path: Path, cached: bool = False) -> ast.StoredDefinition:
     try:
         text = path.read_text(encoding="utf-8")
     except FileNotFoundError:
@@ -85,8 +92,84 @@ def _add_file(library: Library, path: Path) -> ast.StoredDefinition:
     except (OSError, UnicodeDecodeError) as err:
         raise MdlcError(f"cannot read '{path}': {err}") from None
     library.files[str(path)] = text.splitlines()
-    sd = parse(text, str(path))
+    sd = _parse_cached(text, str(path)) if cached else parse(text, str(path))
     library.add(sd)
+    return sd
+
+
+# ------------------------------------------------------------ the parse cache
+# Library files (the stdlib, -I folders) rarely change, and parsing all of them
+# took most of a small model's build. Their syntax trees are pickled in
+# $MDLC_CACHE/ast, one file per library path (so the cache does not grow when
+# a file is edited), checked against the text's hash; the cache folder's name
+# is a fingerprint of the parser and AST sources, so another mdlc version
+# never reads a tree it did not write. A damaged or foreign entry is parsed
+# again; entries are replaced atomically, so concurrent builds are safe.
+
+_AST_FINGERPRINT: str | None = None
+
+
+def _ast_cache_folder() -> Path:
+    global _AST_FINGERPRINT
+    if _AST_FINGERPRINT is None:
+        pkg = Path(__file__).resolve().parent
+        digest = hashlib.sha256(f"{__version__} {sys.version}".encode())
+        for src in [pkg / "syntax.py", pkg / "grammar.lark", *sorted((pkg / "ir").glob("*.py"))]:
+            digest.update(src.name.encode() + b"\0" + src.read_bytes() + b"\0")
+        _AST_FINGERPRINT = digest.hexdigest()[:20]
+    return cache_dir() / "ast" / _AST_FINGERPRINT
+
+
+class _TreePickler(pickle.Pickler):
+    """Stores a syntax-tree dataclass as a call of its constructor: loading is
+    then several times faster than the generic state restore of slotted,
+    frozen dataclasses."""
+
+    def reducer_override(self, obj):
+        cls = type(obj)
+        names = _INIT_FIELDS.get(cls)
+        if names is None:
+            if not (dataclasses.is_dataclass(cls) and cls.__module__.startswith(_IR_MODULE)):
+                return NotImplemented
+            fields = dataclasses.fields(cls)
+            names = tuple(f.name for f in fields) if all(f.init for f in fields) else ()
+            _INIT_FIELDS[cls] = names
+        if not names:
+            return NotImplemented
+        return cls, tuple(getattr(obj, n) for n in names)
+
+
+_IR_MODULE = ast.__name__.rsplit(".", 1)[0] + "."
+_INIT_FIELDS: dict[type, tuple[str, ...]] = {}
+
+
+def _parse_cached(text: str, path: str) -> ast.StoredDefinition:
+    try:
+        folder = _ast_cache_folder()
+    except OSError:  # no usable cache folder: parse as usual
+        return parse(text, path)
+    entry = folder / (hashlib.sha256(path.encode()).hexdigest()[:32] + ".pickle")
+    text_hash = hashlib.sha256(text.encode()).hexdigest()
+    try:
+        with open(entry, "rb") as f:
+            stored_path, stored_hash, sd = pickle.load(f)
+        if stored_path == path and stored_hash == text_hash and isinstance(sd, ast.StoredDefinition):
+            return sd
+    except Exception:  # missing, truncated or foreign: parse again  # noqa: BLE001
+        pass
+    sd = parse(text, path)
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=folder, suffix=".tmp")
+        try:
+            with os.fdopen(fd, "wb") as f:
+                _TreePickler(f, protocol=pickle.HIGHEST_PROTOCOL).dump((path, text_hash, sd))
+            os.replace(tmp, entry)
+        except BaseException:
+            os.unlink(tmp)
+            raise
+    except (OSError, pickle.PicklingError, RecursionError):
+        pass  # the cache is an optimization only
     return sd
 
 

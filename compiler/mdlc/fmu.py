@@ -317,6 +317,13 @@ class FmuDescription:
     # the model's zero crossings: FMI 2's numberOfEventIndicators; FMI 3 has a Float64
     # variable per indicator, value reference n_vars + n_params + 1 + k (after time)
     n_event_indicators: int = 0
+    # per event indicator: (slot of its relation's memory in v, the side of the zero
+    # crossing g where the relation is true: -1 for < and <=, +1 for > and >=, 0 for ==
+    # and <>); an indicator that is exactly 0 reports the side the relation is on
+    indicator_sides: list[tuple[int, int]] = field(default_factory=list)
+    # CompletedIntegratorStep does work: assertions, and the step event of a relation
+    # that switched where the importer's root finder could not see it
+    needs_completed_step: bool = False
 
     def by_vr(self) -> dict[int, FmuVariable]:
         return {v.vr: v for v in self.variables}
@@ -518,7 +525,9 @@ def describe(causal: CausalModel, info: dict, internal: bool = False,
         experiment={"startTime": exp.start_time, "stopTime": exp.stop_time,
                     "tolerance": exp.tolerance, "stepSize": interval},
         source_files=list(causal.source_files), refs=refs, naming=naming,
-        n_event_indicators=_event_indicator_count(causal, info))
+        n_event_indicators=_event_indicator_count(causal, info),
+        indicator_sides=_indicator_sides(causal, info),
+        needs_completed_step=_needs_completed_step(causal))
 
 
 def _event_indicator_count(causal: CausalModel, info: dict) -> int:
@@ -528,6 +537,32 @@ def _event_indicator_count(causal: CausalModel, info: dict) -> int:
         return int(info["n_zero_crossings"])
     events = getattr(causal, "events", None)
     return len(events.relations) if events is not None else 0
+
+
+def _needs_completed_step(causal: CausalModel) -> bool:
+    events = getattr(causal, "events", None)
+    return events is not None and bool(events.relations or events.assertions)
+
+
+_TRUE_SIDE = {"<": -1, "<=": -1, ">": 1, ">=": 1}
+
+
+def _indicator_sides(causal: CausalModel, info: dict) -> list[tuple[int, int]]:
+    """(memory slot in v, side where true) of each relation's zero crossing: the core
+    keeps an indicator that is exactly 0 on the side its relation's value belongs to, so
+    an importer's root finder stops only where the relation has really switched."""
+    from .ir.events import relation_memory
+    events = getattr(causal, "events", None)
+    if events is None or _event_indicator_count(causal, info) != len(events.relations):
+        return []
+    memory = list(info.get("memory", getattr(causal, "memory", [])))
+    n_vars = len(info["vars"])
+    sides = []
+    for k, rel in enumerate(events.relations):
+        name = relation_memory(k)
+        slot = n_vars + memory.index(name) if name in memory else -1
+        sides.append((slot, _TRUE_SIDE.get(rel.op, 0) if slot >= 0 else 0))
+    return sides
 
 
 def _class_description(compilation) -> str:
@@ -695,7 +730,7 @@ def _capabilities(desc: FmuDescription, fmi: int, kind: str) -> list[tuple[str, 
         common += [("canGetAndSetFMUstate", True), ("canSerializeFMUstate", True),
                    ("providesDirectionalDerivative", dd)]
         if kind == "me":
-            common += [("completedIntegratorStepNotNeeded", True)]
+            common += [("completedIntegratorStepNotNeeded", not desc.needs_completed_step)]
         else:
             common += [("canHandleVariableCommunicationStepSize", True),
                        ("maxOutputDerivativeOrder", 0)]
@@ -703,7 +738,7 @@ def _capabilities(desc: FmuDescription, fmi: int, kind: str) -> list[tuple[str, 
         common += [("canGetAndSetFMUState", True), ("canSerializeFMUState", True),
                    ("providesDirectionalDerivatives", dd), ("providesAdjointDerivatives", dd)]
         if kind == "me":
-            common += [("needsCompletedIntegratorStep", False)]
+            common += [("needsCompletedIntegratorStep", desc.needs_completed_step)]
         else:
             common += [("canHandleVariableCommunicationStepSize", True),
                        ("maxOutputDerivativeOrder", 0), ("hasEventMode", False)]
@@ -817,7 +852,10 @@ def fmu_model_c(desc: FmuDescription, kinds: Sequence[str]) -> str:
         types=chunks([str(t) for t, _ in desc.refs]), access=chunks([str(a) for _, a in desc.refs]),
         nominals=chunks(nominals, 8), model_exchange=int("me" in kinds),
         co_simulation=int("cs" in kinds),
-        directional=int(provides_directional_derivatives(desc)))
+        directional=int(provides_directional_derivatives(desc)),
+        n_sides=len(desc.indicator_sides),
+        side_slots=chunks([str(slot) for slot, _ in desc.indicator_sides]),
+        true_sides=chunks([str(side) for _, side in desc.indicator_sides]))
 
 
 def _c_double(x: float) -> str:

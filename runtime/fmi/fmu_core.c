@@ -6,6 +6,7 @@
  * initialization mode, bind_parameters + initialize + evaluate). v is kept
  * between calls, so Newton blocks warm-start from the previous point.
  */
+#include <float.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -156,6 +157,9 @@ static void release_all(mdlc_fmu *f)
     release(f->x_start_set);
     release(f->state_of_var);
     release(f->der_of_var);
+    release(f->event_x);
+    release(f->event_dx);
+    release(f->event_v);
     if (f->jac)
         free(f->jac);
     free(f->z);
@@ -227,6 +231,9 @@ mdlc_fmu *mdlc_fmu_new(const char *name, int cosim, const char *token,
     f->x_start_set = (unsigned char *)take(f, (size_t)m->n_states, 1, &ok);
     f->state_of_var = (int *)take(f, (size_t)m->n_vars, sizeof(int), &ok);
     f->der_of_var = (int *)take(f, (size_t)m->n_vars, sizeof(int), &ok);
+    f->event_x = (double *)take(f, (size_t)m->n_states, sizeof(double), &ok);
+    f->event_dx = (double *)take(f, (size_t)m->n_states, sizeof(double), &ok);
+    f->event_v = (double *)take(f, (size_t)work_size(m), sizeof(double), &ok);
     if (!ok) {
         mdlc_fmu_fail(&probe, MDLC_ERROR, "Instantiate: out of memory");
         release_all(f);
@@ -279,6 +286,7 @@ int mdlc_fmu_reset(mdlc_fmu *f)
     f->init_stale = 1;
     f->last_successful_time = f->t;
     f->resume_h = 0.0;
+    f->event_cached = 0;
     f->mode = MDLC_FMU_INSTANTIATED;
     return MDLC_OK;
 }
@@ -333,6 +341,14 @@ static int refresh(mdlc_fmu *f)
     }
     if (!f->values_stale)
         return MDLC_OK;
+    if (f->event_cached && f->t == f->event_t &&
+        (m->n_states == 0 || memcmp(f->x, f->event_x, sizeof(double) * (size_t)m->n_states) == 0)) {
+        memcpy(f->v, f->event_v, sizeof(double) * (size_t)work_size(m));
+        if (m->n_states > 0)
+            memcpy(f->dx, f->event_dx, sizeof(double) * (size_t)m->n_states);
+        f->values_stale = 0;
+        return MDLC_OK;
+    }
     model_begin(f);
     st = m->evaluate(f->t, f->x, f->p, f->v, f->dx);
     model_end();
@@ -363,9 +379,21 @@ static int handle_event(mdlc_fmu *f, int initial)
     if (st >= MDLC_DISCARD)
         return mdlc_fmu_fail(f, MDLC_ERROR, "the event at t=%.15g failed", f->t);
     f->values_stale = 1;
+    f->event_cached = 0;
     f->event_flags = flags;
     if (flags & MDLC_EVENT_TERMINATE)
         f->model_terminated = 1;
+    if (!f->cosim) { /* the values at the event point stay those of the event iteration */
+        if (refresh(f) != MDLC_OK)
+            return MDLC_ERROR;
+        f->event_t = f->t;
+        if (m->n_states > 0) {
+            memcpy(f->event_x, f->x, sizeof(double) * (size_t)m->n_states);
+            memcpy(f->event_dx, f->dx, sizeof(double) * (size_t)m->n_states);
+        }
+        memcpy(f->event_v, f->v, sizeof(double) * (size_t)work_size(m));
+        f->event_cached = 1;
+    }
     mdlc_fmu_log(f, MDLC_OK, MDLC_LOG_EVENTS, "%sevent at t=%.15g%s%s",
                  initial ? "initialization " : "", f->t,
                  flags & MDLC_EVENT_STATES_CHANGED ? " (states re-initialized)" : "",
@@ -516,6 +544,20 @@ int mdlc_fmu_prepare_get(mdlc_fmu *f, const char *fn)
     return refresh(f);
 }
 
+/* An indicator exactly 0 takes the side its relation's held value belongs to (see
+ * mdlc_fmu_info.n_sides): a root the importer locates then lies strictly across. */
+static void keep_sides(const mdlc_fmu *f, double *z, int n)
+{
+    const mdlc_fmu_info *info = f->info;
+    int k;
+    for (k = 0; k < n && k < info->n_sides; k++) {
+        int slot = info->indicator_memory[k], side = info->indicator_true_side[k];
+        if (z[k] != 0.0 || side == 0 || slot < 0 || slot >= work_size(f->model))
+            continue;
+        z[k] = (f->v[slot] != 0.0 ? side : -side) * DBL_MIN;
+    }
+}
+
 /* z[k] at the current point (v is up to date after prepare_get) */
 static int event_indicator(mdlc_fmu *f, const char *fn, unsigned k, double *value)
 {
@@ -527,6 +569,7 @@ static int event_indicator(mdlc_fmu *f, const char *fn, unsigned k, double *valu
     model_end();
     if (st >= MDLC_DISCARD)
         return mdlc_fmu_fail(f, st, "%s: the event indicators failed at t=%.15g", fn, f->t);
+    keep_sides(f, f->z, n);
     *value = f->z[k];
     return MDLC_OK;
 }
@@ -686,6 +729,7 @@ int mdlc_fmu_get_event_indicators(mdlc_fmu *f, const char *fn, double *z, size_t
     model_end();
     if (st >= MDLC_DISCARD)
         return mdlc_fmu_fail(f, st, "%s: the event indicators failed at t=%.15g", fn, f->t);
+    keep_sides(f, z, (int)n);
     return MDLC_OK;
 }
 
@@ -720,16 +764,52 @@ int mdlc_fmu_update_discrete(mdlc_fmu *f, const char *fn, int *again, int *termi
     return MDLC_OK;
 }
 
+/* The first event indicator whose zero crossing lies strictly on the other side than its
+ * relation's held value, or -1. The importer's root finder cannot see such a crossing
+ * (it happened before the integration started, e.g. a Newton solution at the start that
+ * is a round-off away from where the initialization put it), so it becomes a step event. */
+static int pending_relation(mdlc_fmu *f)
+{
+    const mdlc_fmu_info *info = f->info;
+    int k, st, n = mdlc_fmu_n_event_indicators(f);
+    if (n == 0 || info->n_sides == 0)
+        return -1;
+    if (f->z == NULL && (f->z = (double *)calloc((size_t)n + 1, sizeof(double))) == NULL)
+        return -1;
+    model_begin(f);
+    st = f->model->zero_crossings(f->t, f->x, f->p, f->v, f->z);
+    model_end();
+    if (st >= MDLC_DISCARD)
+        return -1; /* the next call of the importer reports it */
+    for (k = 0; k < n && k < info->n_sides; k++) {
+        int slot = info->indicator_memory[k], side = info->indicator_true_side[k];
+        if (side == 0 || slot < 0 || slot >= work_size(f->model))
+            continue;
+        if (f->z[k] * (f->v[slot] != 0.0 ? side : -side) < 0.0)
+            return k;
+    }
+    return -1;
+}
+
 int mdlc_fmu_completed_step(mdlc_fmu *f, const char *fn, int *enter_event, int *terminate)
 {
+    int k, st;
     if (mdlc_fmu_allowed(f, fn, MDLC_FMU_CONT) != MDLC_OK)
         return MDLC_ERROR;
-    *enter_event = 0; /* no step events: relations change only at zero crossings */
+    *enter_event = 0;
     *terminate = 0;
+    st = refresh(f);
+    if (st != MDLC_OK)
+        return st;
+    /* relations change at zero crossings; one the root finder could not see is due now */
+    k = pending_relation(f);
+    if (k >= 0) {
+        *enter_event = 1;
+        mdlc_fmu_log(f, MDLC_OK, MDLC_LOG_EVENTS, "%s: the relation %s switched unseen by the"
+                     " root finder: step event at t=%.15g", fn,
+                     f->model->zero_crossing_text ? f->model->zero_crossing_text[k] : "?", f->t);
+    }
     if (f->model->check_assertions) {
-        int st;
-        if (refresh(f) != MDLC_OK)
-            return MDLC_ERROR;
         model_begin(f);
         st = f->model->check_assertions(f->t, f->p, f->v);
         model_end();
@@ -1064,6 +1144,7 @@ int mdlc_fmu_set_fmu_state(mdlc_fmu *f, const char *fn, const void *state)
      * continuation is the one the saved instance would have computed */
     drop_solver(f);
     f->resume_h = h.solver_h;
+    f->event_cached = 0; /* a determinism aid only: evaluate afresh */
     return MDLC_OK;
 }
 

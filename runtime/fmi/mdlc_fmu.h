@@ -58,6 +58,16 @@ typedef struct {
     int model_exchange;          /* the interfaces modelDescription.xml declares */
     int co_simulation;
     int directional_derivatives; /* providesDirectionalDerivative(s) */
+    /* Event indicator k (k < n_sides) is the zero crossing g of a relation whose memory
+     * is v[indicator_memory[k]] and which is true on the side indicator_true_side[k] of
+     * g (-1: < <=, +1: > >=, 0: == <>, no side). Where g is exactly 0 the indicator
+     * reports +-DBL_MIN on the side the relation's held value belongs to: an importer's
+     * root finder then stops only where g has strictly crossed, so the event iteration
+     * there switches the relation (at g == 0 exactly `s < 0` would stay false and the
+     * crossing would be lost). */
+    int n_sides;
+    const int *indicator_memory;
+    const signed char *indicator_true_side;
 } mdlc_fmu_info;
 
 extern const mdlc_fmu_info mdlc_fmu_generated_info;
@@ -128,6 +138,15 @@ struct mdlc_fmu {
     int event_flags;      /* MDLC_EVENT_* of the last event iteration */
     double resume_h;    /* first step of the next integrator start (0: automatic) */
     double last_successful_time;
+    /* model exchange: the values the last event iteration left at (event_t, event_x).
+     * A getter at exactly that point gets them back instead of a new evaluation (whose
+     * Newton blocks, warm-started elsewhere, could land a round-off away and put a
+     * relation's zero crossing on the other side than the event iteration saw it). */
+    int event_cached;
+    double event_t;
+    double *event_x;  /* n_states */
+    double *event_dx; /* n_states */
+    double *event_v;  /* n_work */
 };
 
 /* ---- life cycle */

@@ -20,6 +20,7 @@ typedef struct {
     int n_cols;       /* values per row after time */
     long rows;        /* data rows written */
     double last_time; /* time of the last row */
+    char *buf;        /* one row's text */
 } mdlc_csv;
 
 /* Create path ("-": stdout) and write the header for model's variables. */
@@ -28,5 +29,8 @@ int mdlc_csv_open(mdlc_csv *c, const char *path, const mdlc_model *model);
 int mdlc_csv_write_row(mdlc_csv *c, double t, const double *v);
 /* Close the file (stdout is only flushed). */
 int mdlc_csv_close(mdlc_csv *c);
+/* Write x as printf's "%.15g" would, into buf (at least 24 bytes, NUL
+ * terminated); returns the length. */
+int mdlc_format_g15(char *buf, double x);
 
 #endif

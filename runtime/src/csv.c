@@ -1,11 +1,24 @@
 /*
  * csv.c - the result file writer (see mdlc_csv.h). Names are written in
  * double quotes with an embedded '"' doubled (RFC 4180).
+ *
+ * Numbers are formatted by mdlc_format_g15, which gives exactly the bytes
+ * of printf's "%.15g" but about ten times faster: a large model writes
+ * millions of numbers, and printf's exact decimal conversion dominated the
+ * simulator's run time. Each row is built in one buffer and written with
+ * one fwrite.
  */
 #include <errno.h>
+#include <float.h>
+#include <math.h>
+#include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 
 #include "mdlc_csv.h"
+
+/* longest "%.15g" text: "-1.23456789012345e-308" (22) plus the comma */
+#define CELL_MAX 24
 
 static void put_quoted(FILE *f, const char *s)
 {
@@ -24,14 +37,170 @@ static int write_failed(mdlc_csv *c)
     return MDLC_ERROR;
 }
 
+/*
+ * The fast path needs a long double with at least 64 mantissa bits (x86's
+ * 80-bit format, or quad precision); elsewhere every number goes through
+ * snprintf.
+ *
+ * Method: with e the decimal exponent of |x|, p = |x| * 10^(14-e) is
+ * computed in long double; its relative error (10^k to within an ulp, one
+ * rounding of the product) is below 2e-19, so below 2e-4 in units of the
+ * 15th digit, since p < 1e15. The 15 digits are round(p) unless p's
+ * fraction lies within 1/256 of one half, where the computed p cannot
+ * decide the rounding (or the value is an exact tie): those rare numbers,
+ * zero excepted, and non-finite ones go to snprintf.
+ */
+#if LDBL_MANT_DIG >= 64
+#define FAST_G15 1
+enum { POW_MIN = -360, POW_MAX = 360 };
+static long double pow10_table[POW_MAX - POW_MIN + 1];
+static int pow10_ready;
+
+static void pow10_init(void)
+{
+    if (pow10_ready)
+        return;
+    for (int k = POW_MIN; k <= POW_MAX; k++)
+        pow10_table[k - POW_MIN] = powl(10.0L, (long double)k);
+    pow10_ready = 1;
+}
+
+static const char digit_pairs[201] =
+    "00010203040506070809101112131415161718192021222324252627282930313233343536373839"
+    "40414243444546474849505152535455565758596061626364656667686970717273747576777879"
+    "8081828384858687888990919293949596979899";
+
+/* the 15 decimal digits of m (10^14 <= m < 10^15) into d[0..14] */
+static void fifteen_digits(char *d, uint64_t m)
+{
+    d[14] = (char)('0' + m % 10);
+    m /= 10;
+    for (int i = 12; i >= 0; i -= 2) {
+        unsigned r = (unsigned)(m % 100);
+        m /= 100;
+        d[i] = digit_pairs[2 * r];
+        d[i + 1] = digit_pairs[2 * r + 1];
+    }
+}
+
+/* 15 significant digits of |x| (nonzero, finite): *m and decimal exponent
+ * *e with |x| ~ m * 10^(e-14); 0 when the rounding is ambiguous */
+static int round15(double ax, uint64_t *m, int *e)
+{
+    uint64_t bits;
+    memcpy(&bits, &ax, sizeof bits);
+    int b = (int)(bits >> 52) - 1022; /* 2^(b-1) <= ax < 2^b, normal numbers */
+    if (b == -1022)                   /* subnormal: below 2^-1022 */
+        frexp(ax, &b);
+    /* floor((b - 1) log10(2)) = floor(t / 2^18), exact for |b| < 1650 */
+    long t = (long)(b - 1) * 78913;
+    int e10 = (int)(t >= 0 ? t >> 18 : -((-t + (1L << 18) - 1) >> 18)); /* e or e - 1 */
+    for (int pass = 0; pass < 2; pass++, e10++) {
+        long double p = (long double)ax * pow10_table[14 - e10 - POW_MIN];
+        if (p >= 1e15L)
+            continue; /* the exponent is e10 + 1 */
+        /* round to an integer by the addition of 2^63 (no change of the
+         * x87 rounding mode, which a cast to an integer costs) */
+        long double q = (p + 0x1p63L) - 0x1p63L;
+        long double frac = p - q; /* exact, in [-1/2, 1/2] */
+        if (fabsl(frac) > 0.5L - 1.0L / 256)
+            return 0;
+        uint64_t r = (uint64_t)(int64_t)(double)q; /* q < 2^53: exact */
+        if (r < UINT64_C(100000000000000))
+            return 0; /* cannot happen for an exponent that is right or one low */
+        if (r == UINT64_C(1000000000000000)) { /* rounded up to the next power */
+            r = UINT64_C(100000000000000);
+            e10++;
+        }
+        *m = r;
+        *e = e10;
+        return 1;
+    }
+    return 0;
+}
+#endif
+
+int mdlc_format_g15(char *buf, double x)
+{
+    if (x == 0) {
+        if (signbit(x)) {
+            memcpy(buf, "-0", 3);
+            return 2;
+        }
+        memcpy(buf, "0", 2);
+        return 1;
+    }
+#ifdef FAST_G15
+    uint64_t m;
+    int e;
+    if (isfinite(x) && round15(fabs(x), &m, &e)) {
+        char d[15];
+        fifteen_digits(d, m);
+        int nd = 15; /* significant digits after dropping trailing zeros */
+        while (d[nd - 1] == '0')
+            nd--;
+        char *s = buf;
+        if (x < 0)
+            *s++ = '-';
+        if (e >= -4 && e < 15) { /* %f style with 14 - e decimals */
+            if (e < 0) {
+                *s++ = '0';
+                *s++ = '.';
+                for (int i = -1; i > e; i--)
+                    *s++ = '0';
+                memcpy(s, d, (size_t)nd);
+                s += nd;
+            } else {
+                memcpy(s, d, (size_t)e + 1);
+                s += e + 1;
+                if (nd > e + 1) {
+                    *s++ = '.';
+                    memcpy(s, d + e + 1, (size_t)(nd - e - 1));
+                    s += nd - e - 1;
+                }
+            }
+        } else { /* %e style */
+            *s++ = d[0];
+            if (nd > 1) {
+                *s++ = '.';
+                memcpy(s, d + 1, (size_t)nd - 1);
+                s += nd - 1;
+            }
+            *s++ = 'e';
+            *s++ = e < 0 ? '-' : '+';
+            int ae = e < 0 ? -e : e;
+            if (ae >= 100) {
+                *s++ = (char)('0' + ae / 100);
+                ae %= 100;
+            }
+            *s++ = digit_pairs[2 * ae];
+            *s++ = digit_pairs[2 * ae + 1];
+        }
+        *s = '\0';
+        return (int)(s - buf);
+    }
+#endif
+    return snprintf(buf, CELL_MAX, "%.15g", x);
+}
+
 int mdlc_csv_open(mdlc_csv *c, const char *path, const mdlc_model *model)
 {
     memset(c, 0, sizeof *c);
     c->path = path;
     c->n_cols = model->n_vars;
+#ifdef FAST_G15
+    pow10_init();
+#endif
+    c->buf = malloc((size_t)(c->n_cols + 1) * CELL_MAX + 2);
+    if (!c->buf) {
+        mdlc_report(MDLC_ERROR, "out of memory for the rows of '%s'", path);
+        return MDLC_ERROR;
+    }
     c->f = strcmp(path, "-") == 0 ? stdout : fopen(path, "w");
     if (!c->f) {
         mdlc_report(MDLC_ERROR, "cannot create '%s': %s", path, strerror(errno));
+        free(c->buf);
+        c->buf = NULL;
         return MDLC_ERROR;
     }
     put_quoted(c->f, "time");
@@ -45,11 +214,15 @@ int mdlc_csv_open(mdlc_csv *c, const char *path, const mdlc_model *model)
 
 int mdlc_csv_write_row(mdlc_csv *c, double t, const double *v)
 {
-    fprintf(c->f, "%.15g", t);
-    for (int i = 0; i < c->n_cols; i++)
-        fprintf(c->f, ",%.15g", v[i]);
-    fputc('\n', c->f);
-    if (fflush(c->f) != 0 || ferror(c->f))
+    char *s = c->buf;
+    s += mdlc_format_g15(s, t);
+    for (int i = 0; i < c->n_cols; i++) {
+        *s++ = ',';
+        s += mdlc_format_g15(s, v[i]);
+    }
+    *s++ = '\n';
+    size_t len = (size_t)(s - c->buf);
+    if (fwrite(c->buf, 1, len, c->f) != len || fflush(c->f) != 0 || ferror(c->f))
         return write_failed(c);
     c->rows++;
     c->last_time = t;
@@ -59,6 +232,8 @@ int mdlc_csv_write_row(mdlc_csv *c, double t, const double *v)
 int mdlc_csv_close(mdlc_csv *c)
 {
     int st = MDLC_OK;
+    free(c->buf);
+    c->buf = NULL;
     if (!c->f)
         return st;
     if (c->f == stdout ? fflush(c->f) != 0 : fclose(c->f) != 0)

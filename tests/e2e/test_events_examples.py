@@ -515,8 +515,8 @@ end Sampled;
 def _sample_index(res, Ts, start=0.0):
     """For each row, the index of the last sample at or before it (the first row of an
     event pair still sees the previous sample); -1 before the first sample."""
-    n = np.floor((res.time - start) / Ts + 1e-9).astype(int)
-    at_sample = np.abs(res.time - (start + n * Ts)) < 1e-9
+    n = np.maximum(np.floor((res.time - start) / Ts + 1e-9).astype(int), -1)
+    at_sample = (n >= 0) & (np.abs(res.time - (start + n * Ts)) < 1e-9)
     first = np.concatenate([np.diff(res.time) == 0, [False]])
     return n - (first & at_sample)
 

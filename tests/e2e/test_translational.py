@@ -30,7 +30,11 @@ def test_mass_spring_damper_matches_state_space(msd):
     # sensors: flange_a is L/2 left of the centre; the force sensor passes the force on
     assert np.allclose(msd["position.s"], msd["mass.s"] - 0.1, atol=1e-12)
     assert np.allclose(msd["speed.v"], msd["mass.v"], atol=1e-9)
-    assert np.allclose(msd["forceSensor.f"], np.where(msd.time < T_STEP, 0, F), atol=1e-9)
+    # the step is a time event: the CSV has the row just before it and the row just after
+    at_step = np.flatnonzero(msd.time == T_STEP)
+    assert len(at_step) == 2
+    after = (msd.time > T_STEP) | (np.arange(len(msd.time)) == at_step[1])
+    assert np.allclose(msd["forceSensor.f"], np.where(after, F, 0), atol=1e-9)
 
 
 def test_mass_spring_damper_energy_balance(msd):

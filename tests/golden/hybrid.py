@@ -199,7 +199,7 @@ class SampledMotor:
     ref: float = 1.0
     t_ref: float = 0.0105
     tau_load: float = -0.05
-    t_load: float = 0.3005
+    t_load: float = 0.3
 
     def matrices(self):
         A = np.array([[-self.R / self.L, 0, -self.k / self.L],

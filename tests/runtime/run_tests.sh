@@ -43,7 +43,11 @@ build "$here/test_stiff.c" "$out/stiff.o" "$out/decay.o" "$out/oscillator.o" "$l
 build "$here/test_newton.c" "$lib" -lm -o "$out/test_newton"
 build "$here/test_solvers.c" "$out/decay.o" "$out/oscillator.o" "$out/loop.o" "$out/fail.o" \
     "$lib" -lm -o "$out/test_solvers"
+build "$here/test_csv.c" "$lib" -lm -o "$out/test_csv"
 "$out/test_newton" && ok || fail test_newton
+"$out/test_csv" 2>"$out/test_csv.err" &&
+    ! grep -qE 'runtime error:|Sanitizer' "$out/test_csv.err" && ok ||
+    { cat "$out/test_csv.err" >&2; fail test_csv; }
 "$out/test_solvers" "$out" 2>"$out/test_solvers.err" &&
     ! grep -qE 'runtime error:|Sanitizer' "$out/test_solvers.err" && ok ||
     { cat "$out/test_solvers.err" >&2; fail test_solvers; }

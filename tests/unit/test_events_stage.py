@@ -167,7 +167,7 @@ def test_when_assigned_variables_are_known_outputs_with_memory_after_them():
     assert names == [("h", 0), ("v", 0), ("h", 1), ("v", 1), ("n", 0), ("hs", 0)]
     # no block computes what only events change
     assert not any(u.name in ("n", "hs") for b in cm.blocks for u in b.unknowns)
-    assert cm.memory == ["$rel[0]", "$sample[0]", "$when[0]", "$when[1]", "$pre(n)",
+    assert cm.memory == ["$rel[0]", "$sample[0]", "$sample_at[0]", "$when[0]", "$when[1]", "$pre(n)",
                          "$pre(hs)", "$pre(v)", "$initial", "$terminal"]
     assert cm.events.when_assigned == ["n", "hs"]
     assert [p.name for p in cm.parameters] == ["e", "g", "T"]

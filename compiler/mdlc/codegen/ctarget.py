@@ -21,7 +21,8 @@ from dataclasses import dataclass
 from typing import Any
 
 from ..ir.causal import Block, CausalModel
-from ..ir.events import INITIAL_MEMORY, TERMINAL_MEMORY, EventInfo, is_memory, pre_memory
+from ..ir.events import (INITIAL_MEMORY, TERMINAL_MEMORY, EventInfo, is_memory, pre_memory,
+                         sample_instant_memory)
 from ..ir.equations import Equation
 from ..ir.expr import Compare, Expr, Var, substitute, to_text, variables
 from . import casadi_backend as cb
@@ -430,7 +431,9 @@ def _info(model: CausalModel, vars_: list[dict[str, str]], params: list[dict[str
 def info_json(ctx: dict[str, Any]) -> str:
     info = dict(ctx["info"])
     info["guid"] = ctx["guid"]
-    return json.dumps(info, indent=1, ensure_ascii=False) + "\n"
+    # compact: with indent= json falls back to its pure-Python encoder, which
+    # took seconds on large models
+    return json.dumps(info, ensure_ascii=False) + "\n"
 
 
 def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int],
@@ -518,6 +521,7 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
         "has_values": any(b["kernel"] for c in clauses for b in c["branches"]),
         "relation_slots": [mem(f"$rel[{k}]") for k in range(len(info.relations))],
         "sample_slots": [mem(f"$sample[{k}]") for k in range(len(info.samples))],
+        "sample_at_slots": [mem(sample_instant_memory(k)) for k in range(len(info.samples))],
         "when_slots": [mem(f"$when[{k}]") for k in range(branch_no)],
         "initial_slot": mem(INITIAL_MEMORY),
         "terminal_slot": mem(TERMINAL_MEMORY),

@@ -12,6 +12,7 @@ in the model's v array, named by the functions below (their names start with
 
     relation_memory(k)  the value of relation k (0/1) since the last event
     sample_memory(k)    1 while the event at an instant of sample k is handled
+    sample_instant_memory(k)  the last instant of sample k handled (fires once)
     when_memory(k)      branch k's condition at the last event (edge detection)
     pre_memory(name)    pre(name): the value before the event (discrete
                         variables: before this event iteration)
@@ -51,6 +52,13 @@ def relation_memory(k: int) -> str:
 
 def sample_memory(k: int) -> str:
     return f"$sample[{k}]"
+
+
+def sample_instant_memory(k: int) -> str:
+    """The last instant of sample k that an event handled (so two events
+    within the time tolerance of one instant, e.g. a time event and a state
+    event, fire a sample's when-clauses once)."""
+    return f"$sample_at[{k}]"
 
 
 def when_memory(k: int) -> str:

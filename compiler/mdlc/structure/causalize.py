@@ -30,8 +30,8 @@ from ..ir import expr as fx
 from ..ir.causal import Block, CausalModel, State
 from ..ir.equations import Equation, Equations
 from ..ir.events import (INITIAL_MEMORY, TERMINAL_MEMORY, EventInfo, WhenAction, WhenBranch,
-                         WhenClause, is_memory, pre_memory, relation_memory, sample_memory,
-                         when_memory)
+                         WhenClause, is_memory, pre_memory, relation_memory,
+                         sample_instant_memory, sample_memory, when_memory)
 from ..ir.flat import FlatVariable
 from ..ir.source import Diagnostic, MdlcError
 from .blt import block_lower_triangular
@@ -174,11 +174,12 @@ def causalize(eqs: Equations) -> CausalModel:
 # ============================================================ events
 
 def event_memory(info: EventInfo) -> list[str]:
-    """The memory slots in v order: relations, samples, when-branches, pre()
-    values, initial(), terminal()."""
+    """The memory slots in v order: relations, samples (flags, then the last
+    instants handled), when-branches, pre() values, initial(), terminal()."""
     n_branches = sum(len(w.branches) for w in info.whens)
     return ([relation_memory(k) for k in range(len(info.relations))]
             + [sample_memory(k) for k in range(len(info.samples))]
+            + [sample_instant_memory(k) for k in range(len(info.samples))]
             + [when_memory(k) for k in range(n_branches)]
             + [pre_memory(n) for n in info.pre_variables]
             + [INITIAL_MEMORY, TERMINAL_MEMORY])

@@ -113,4 +113,4 @@ static const unsigned char ref_access[] = {1, 1, 2, 2, 2};
 static const double state_nominal[] = {1.0};
 
 const mdlc_fmu_info mdlc_fmu_generated_info = {
-    5, ref_type, ref_access, state_nominal, 1, 1, 1};
+    5, ref_type, ref_access, state_nominal, 1, 1, 1, 0, NULL, NULL};
