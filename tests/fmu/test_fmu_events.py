@@ -6,12 +6,13 @@ root finding, events.c). Truth: the piecewise exponential solution."""
 from __future__ import annotations
 
 import math
+import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fmu_support import peak_relative
+from fmu_support import EXAMPLES, build, fmu_dir, peak_relative  # noqa: F401
 
 from mdlc import fmu as F
 
@@ -115,3 +116,128 @@ def test_state_events_in_co_simulation(fmi, tmp_path):
     assert np.min(x) > 0.49 and np.max(x) <= 1.0 + 1e-9
     # the model's tolerance is 1e-8; the located event times move x by about that
     assert peak_relative(x, exact(t, True)) < 1e-6
+
+
+# ------------------------------------------------------------------ generated models
+
+def _bouncing_ball_impacts(h0: float, e: float, g: float, v_rest: float) -> list[float]:
+    """Impact times of BouncingBall.mdl: t1 = sqrt(2 h0/g), t_{k+1} = t_k + 2 e^k v1/g;
+    the first impact slower than v_rest is the last (the ball rests)."""
+    v1 = math.sqrt(2 * g * h0)
+    times = [math.sqrt(2 * h0 / g)]
+    k = 1
+    while e ** (k - 1) * v1 >= v_rest:
+        times.append(times[-1] + 2 * e ** k * v1 / g)
+        k += 1
+    return times
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_bouncing_ball_impacts_in_model_exchange_and_co_simulation(fmi, fmu_dir):
+    """fmpy's own event location (ME, CVODE's root finding on the event indicators) and
+    DoStep's find the analytic impact times of examples/Events/BouncingBall.mdl."""
+    from fmpy import simulate_fmu
+    model = EXAMPLES / "Events" / "BouncingBall.mdl"
+    text = model.read_text()
+    declared = r"parameter Real {}\b(?:\([^)]*\))?\s*=\s*([0-9.eE+-]+)"
+    params = {n: float(re.search(declared.format(n), text).group(1))
+              for n in ("h0", "e", "g", "vRest")}
+    exact_impacts = np.array(_bouncing_ball_impacts(params["h0"], params["e"], params["g"],
+                                                    params["vRest"]))
+    assert len(exact_impacts) == 29  # the model's parameters: impact 29 is below vRest
+    fmu = build(model, fmu_dir, fmi=fmi)
+
+    res = simulate_fmu(str(fmu), fmi_type="ModelExchange", relative_tolerance=1e-10,
+                       output_interval=0.016, output=["h", "v", "impacts"])
+    t, impacts = np.asarray(res["time"]), np.asarray(res["impacts"])
+    counted = np.flatnonzero(np.diff(impacts) > 0)  # row before each impact's "after" row
+    assert np.all(t[counted] == t[counted + 1])  # two rows at each impact: before and after
+    assert len(counted) == len(exact_impacts) and impacts[-1] == len(exact_impacts)
+    assert np.max(np.abs(t[counted] - exact_impacts)) < 1e-6
+    v = np.asarray(res["v"])
+    assert np.all(v[counted] < 0) and np.all(v[counted + 1] >= 0)  # the reinit happened
+
+    messages: list[str] = []
+    res = simulate_fmu(str(fmu), fmi_type="CoSimulation", output_interval=0.016,
+                       output=["h", "impacts"], debug_logging=True,
+                       logger=lambda *args: messages.append(args[-1].decode()))
+    logged = np.array([float(x) for m in messages
+                       for x in re.findall(r"state event at t=(\S+)", m)])
+    assert res["impacts"][-1] == len(exact_impacts)
+    nearest = np.min(np.abs(logged[:, None] - exact_impacts[None, :]), axis=0)
+    assert np.max(nearest) < 1e-6
+
+
+SWITCH_AT_START = """
+model SwitchAtStart "two relations exactly at their switching point at the start"
+  Real x(start = 0, fixed = true);
+  Real y(start = 0, fixed = true);
+  Boolean neg "x < 0: false at the start, true as soon as x falls";
+  Boolean nonpos "y <= 0: true at the start, false as soon as y rises";
+equation
+  der(x) = -1;
+  der(y) = 1;
+  neg = x < 0;
+  nonpos = y <= 0;
+  annotation(experiment(StopTime = 1, Interval = 0.1));
+end SwitchAtStart;
+"""
+
+
+def _switch_at_start_fmu(tmp_path: Path, fmi: int) -> Path:
+    from mdlc.driver import compile_model, load
+    from mdlc.fmu import build_fmu
+    source = tmp_path / "SwitchAtStart.mdl"
+    source.write_text(SWITCH_AT_START)
+    return build_fmu(compile_model(load(str(source))), tmp_path / f"SwitchAtStart{fmi}.fmu",
+                     fmi=fmi, kinds=("me",), internal=True)
+
+
+@pytest.mark.parametrize("fmi", [2, 3])
+def test_event_indicator_exactly_zero_keeps_its_relation_side(fmi, tmp_path):
+    """An event indicator that is exactly 0 (here at the start; in general where the
+    importer's root finder lands on the zero) reports the side its relation holds, so the
+    root finder sees the crossing right after it: x < 0 switches on, y <= 0 off. (At 0
+    itself CVODE would ignore the indicator until it is nonzero and miss the crossing.)"""
+    from fmpy import simulate_fmu
+    fmu = _switch_at_start_fmu(tmp_path, fmi)
+    res = simulate_fmu(str(fmu), fmi_type="ModelExchange", relative_tolerance=1e-10,
+                       output_interval=0.1, output=["x", "y", "neg", "nonpos"])
+    t = np.asarray(res["time"])
+    later = t > 1e-9
+    assert np.allclose(res["x"], -t) and np.allclose(res["y"], t)
+    assert not res["neg"][0] and res["nonpos"][0]
+    assert np.all(res["neg"][later]) and not np.any(res["nonpos"][later])
+    events = t[:-1][np.diff(t) == 0]
+    assert len(events) >= 1 and np.all(events < 1e-9)  # right after the start
+
+
+def test_relation_switched_unseen_is_a_step_event(tmp_path):
+    """When the states jump across a relation's switching point without a root the
+    importer could locate (here: set directly), CompletedIntegratorStep asks for an event,
+    and the event iteration then switches the relation."""
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Model
+    fmu = _switch_at_start_fmu(tmp_path, 2)
+    md = read_model_description(str(fmu))
+    assert md.modelExchange.needsCompletedIntegratorStep
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    inst = FMU2Model(guid=md.guid, unzipDirectory=extract(str(fmu)),
+                     modelIdentifier=md.modelExchange.modelIdentifier, instanceName="probe")
+    inst.instantiate()
+    inst.setupExperiment(startTime=0.0)
+    inst.enterInitializationMode()
+    inst.exitInitializationMode()
+    inst.newDiscreteStates()
+    inst.enterContinuousTimeMode()
+    assert inst.getBoolean([vr["neg"]]) == [False]
+    inst.setTime(0.5)
+    inst.setContinuousStates(np.array([-0.5, 0.5]).ctypes.data_as(
+        __import__("ctypes").POINTER(__import__("ctypes").c_double)), 2)
+    enter, terminate = inst.completedIntegratorStep()
+    assert enter and not terminate
+    inst.enterEventMode()
+    inst.newDiscreteStates()
+    assert inst.getBoolean([vr["neg"], vr["nonpos"]]) == [True, False]
+    inst.terminate()
+    inst.freeInstance()
