@@ -131,6 +131,15 @@ typedef struct mdlc_model {
     /* assert()s of the continuous part at (t, v consistent): MDLC_OK,
      * MDLC_WARNING (reported, go on) or MDLC_ERROR (reported). May be NULL. */
     int (*check_assertions)(double t, const double *p, const double *v);
+
+    /* ---- optional */
+
+    /* dx at (t, x) like evaluate, computing only the variables the
+     * derivatives depend on: the other entries of v keep their old values
+     * (v is not consistent with (t, x) afterwards; call evaluate before
+     * reading it). The integrators call this at every stage. May be NULL:
+     * evaluate is used. */
+    int (*derivatives)(double t, const double *x, const double *p, double *v, double *dx);
 } mdlc_model;
 
 /* event_update *flags */

@@ -102,7 +102,8 @@ int mdlc_solver_restart(mdlc_solver *s, double t);
 /* Copy the counters (valid also after a failed advance). */
 void mdlc_solver_get_stats(const mdlc_solver *s, mdlc_solver_stats *out);
 
-/* For the methods: dx = f(t, x) through model->evaluate. Returns MDLC_OK;
+/* For the methods: dx = f(t, x) through model->derivatives (else evaluate;
+ * so v need not be consistent with (t, x) afterwards). Returns MDLC_OK;
  * MDLC_DISCARD when the model discarded or a derivative is not finite (the
  * reason is the last message); MDLC_ERROR when the model failed. */
 int mdlc_solver_eval(mdlc_solver *s, double t, const double *x, double *dx);

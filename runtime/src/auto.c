@@ -3,7 +3,7 @@
  * bdf for the rest of the run.
  *
  * dopri5 runs with stiffness detection (see dopri5.c: 15 accepted steps at
- * the stability boundary, h*|lambda| > 3.25); at the first accepted point
+ * the stability boundary, h*|lambda| > 3.0); at the first accepted point
  * where it fires, the run continues with bdf from there (order 1, its
  * first step chosen afresh). The switch is one-way: once stiff,
  * a model usually stays so (fast modes do not go away), and bdf is accurate

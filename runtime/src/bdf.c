@@ -77,10 +77,6 @@
 #include <stdlib.h>
 #include <string.h>
 
-#if defined(__x86_64__) && defined(__SSE2__)
-#include <xmmintrin.h>
-#endif
-
 #include "implicit.h"
 #include "mdlc_report.h"
 #include "mdlc_solver.h"
@@ -633,22 +629,10 @@ static int bdf_advance(mdlc_solver *s, double tout)
     return MDLC_OK;
 }
 
-/* Subnormal numbers flushed to zero while bdf runs (restored on return):
- * a stiff chain's far states, and the Newton corrections and LU solves on
- * them, decay geometrically into the subnormal range, where every operation
- * costs ~100 cycles (5000-section ladder: 25% of the run). Values that small
- * are far below any absolute tolerance. */
+/* subnormal numbers flushed to zero while bdf runs (solver.c) */
 static int bdf_advance_flushed(mdlc_solver *s, double tout)
 {
-#if defined(__x86_64__) && defined(__SSE2__)
-    unsigned int csr = _mm_getcsr();
-    _mm_setcsr(csr | 0x8040); /* FTZ | DAZ */
-    int st = bdf_advance(s, tout);
-    _mm_setcsr(csr);
-    return st;
-#else
-    return bdf_advance(s, tout);
-#endif
+    return mdlc_solver_advance_flushed(bdf_advance, s, tout);
 }
 
 const mdlc_solver_ops mdlc_bdf_ops = {"bdf", 0, bdf_init, bdf_advance_flushed, bdf_free};

@@ -9,7 +9,8 @@
  * rejects the step and halves h. Steps are clipped to land on tout exactly;
  * a step shortened only for that keeps the previously proposed size for
  * the next step. The first step size comes from Hairer's heuristic. With
- * s->one_step, advance returns after each accepted step.
+ * s->one_step, advance returns after each accepted step. Subnormal numbers
+ * are flushed to zero while it runs (mdlc_solver_advance_flushed).
  * Return codes: see mdlc_solver.h.
  */
 #include <math.h>
@@ -136,7 +137,8 @@ static double dp_error(const mdlc_solver *s, const dp_work *w, double h)
 /* Stiffness detection (Hairer & Wanner, Solving ODEs II, sec. IV.2, as in
  * their DOPRI5 code's description): stages 6 and 7 are both at t + h, so
  * |k7 - k6| / |y7 - y6| estimates the dominant eigenvalue |lambda|;
- * h*|lambda| > 3.25 is at the stability boundary. STIFF_STEPS such accepted
+ * h*|lambda| > 3.0 is near the stability boundary (3.3 on the real axis;
+ * a little earlier switches stiff runs sooner). STIFF_STEPS such accepted
  * steps (not interrupted by NONSTIFF_STEPS others in a row) mean the step
  * size is limited by stability, not accuracy. Their code waits for 15; auto
  * switches after 8, since a false alarm only costs bdf's larger per-step
@@ -151,7 +153,7 @@ static int looks_stiff(dp_work *w, int n, double h)
         num += a * a;
         den += b * b;
     }
-    if (den > 0.0 && h * h * num > 3.25 * 3.25 * den) {
+    if (den > 0.0 && h * h * num > 3.0 * 3.0 * den) {
         w->n_nonstiff = 0;
         if (++w->n_stiff >= STIFF_STEPS)
             return 1;
@@ -218,6 +220,12 @@ static int dp_advance(mdlc_solver *s, double tout)
     return MDLC_OK;
 }
 
+/* subnormal numbers flushed to zero while dopri5 runs (solver.c), as in bdf */
+static int dp_advance_flushed(mdlc_solver *s, double tout)
+{
+    return mdlc_solver_advance_flushed(dp_advance, s, tout);
+}
+
 static void dp_free(mdlc_solver *s)
 {
     dp_work *w = s->work;
@@ -226,4 +234,4 @@ static void dp_free(mdlc_solver *s)
     free(w);
 }
 
-const mdlc_solver_ops mdlc_dopri5_ops = {"dopri5", 0, dp_init, dp_advance, dp_free};
+const mdlc_solver_ops mdlc_dopri5_ops = {"dopri5", 0, dp_init, dp_advance_flushed, dp_free};

@@ -48,4 +48,9 @@ double mdlc_wrms(int n, const double *y, const double *w);
  * looks stiff (s->t, x there). */
 void mdlc_dopri5_detect_stiffness(mdlc_solver *s);
 
+/* advance(s, tout) with subnormal numbers flushed to zero (x86-64 SSE; see
+ * solver.c), the floating-point mode restored on return: bdf and dopri5. */
+int mdlc_solver_advance_flushed(int (*advance)(mdlc_solver *, double), mdlc_solver *s,
+                                double tout);
+
 #endif

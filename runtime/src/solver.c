@@ -7,6 +7,11 @@
 #include <stdio.h>
 #include <string.h>
 
+#if defined(__x86_64__) && defined(__SSE2__)
+#include <xmmintrin.h>
+#endif
+
+#include "implicit.h"
 #include "mdlc_report.h"
 #include "mdlc_solver.h"
 
@@ -89,7 +94,9 @@ int mdlc_solver_eval(mdlc_solver *s, double t, const double *x, double *dx)
     const mdlc_model *m = s->model;
     mdlc_report_clear();
     s->n_fevals++;
-    int st = m->evaluate(t, x, s->p, s->v, dx);
+    /* only what dx needs: v is made complete by the caller (events.c) at accepted points */
+    int st = m->derivatives ? m->derivatives(t, x, s->p, s->v, dx)
+                            : m->evaluate(t, x, s->p, s->v, dx);
     if (st == MDLC_DISCARD)
         return MDLC_DISCARD;
     if (st != MDLC_OK && st != MDLC_WARNING)
@@ -120,3 +127,22 @@ int mdlc_solver_fail(double t, const char *fmt, ...)
 }
 
 double mdlc_solver_hmin(double t) { return 1e-14 * fmax(1.0, fabs(t)); }
+
+/* Subnormal numbers flushed to zero while `advance` runs (restored on return):
+ * a stiff chain's far states, and the stages, Newton corrections and LU
+ * solves on them, decay geometrically into the subnormal range, where every
+ * operation costs ~100 cycles (5000-section ladder: 25% of a bdf run). Values
+ * that small are far below any absolute tolerance. */
+int mdlc_solver_advance_flushed(int (*advance)(mdlc_solver *, double), mdlc_solver *s,
+                                double tout)
+{
+#if defined(__x86_64__) && defined(__SSE2__)
+    unsigned int csr = _mm_getcsr();
+    _mm_setcsr(csr | 0x8040); /* FTZ | DAZ */
+    int st = advance(s, tout);
+    _mm_setcsr(csr);
+    return st;
+#else
+    return advance(s, tout);
+#endif
+}

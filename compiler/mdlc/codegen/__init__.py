@@ -16,7 +16,7 @@ Modules:
     ctarget         the model.c layout: tables, enumerators, records for the template
     render          the jinja2 environment over compiler/mdlc/templates
 
-Limits (see casadi_backend): chunks of at most 400 blocks; linear blocks of
+Limits (see casadi_backend): chunks of at most 100 blocks; linear blocks of
 at most 4 unknowns are solved symbolically, every other non-explicit block by
 mdlc_newton_solve (tolerance 1e-10, 50 iterations) on its tearing variables
 (structure/tearing.py); the analytic state Jacobian exists when no ODE block
@@ -24,6 +24,13 @@ needs Newton: `jacobian_sparse` (CSC nonzeros) up to 20 000 states, the dense
 `jacobian` up to 500 states. The sparsity pattern (`jac_colptr`/`jac_rowind`)
 is always filled, structurally when there is a Newton block, and
 `state_nominal` holds the states' `nominal` values.
+
+Derivatives only: the ODE blocks the state derivatives depend on (backward
+reachability from the der() slots, casadi_backend.derivative_blocks) come
+first; `derivatives` runs only those (the integrators call it at every
+stage), `evaluate` runs them and then the output-only blocks (sensors, powers
+nobody reads). The analytic Jacobian is composed from the derivative blocks
+alone, so a Newton block that only computes outputs does not prevent it.
 
 Events (templates/c/events.c.j2, records from ctarget._events): the event
 memory (CausalModel.memory) follows the n_vars outputs in v (n_work);

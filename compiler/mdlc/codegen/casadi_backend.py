@@ -35,15 +35,20 @@ How blocks become kernels (`plan`):
   variables, the other unknowns are substituted from the equations solved
   for them, and an update kernel writes them into v after convergence.
 
-The state Jacobian d(dx)/dx is built when every ODE block is explicit or
-symbolic: it is the casadi `jacobian` of the whole ODE, composed from the
+Derivatives only (`plan`, `derivative_blocks`): the ODE steps are the blocks
+the state derivatives depend on, in BLT order, then the output-only blocks;
+`Plan.n_derivative_steps` says where the first group ends (the model's
+`derivatives` callback runs it alone). Chunks never span the two groups.
+
+The state Jacobian d(dx)/dx is built when every derivative block is explicit
+or symbolic: it is the casadi `jacobian` of the whole ODE, composed from the
 states through every chunk kernel, as one kernel writing its nonzeros in
 compressed-sparse-column order (`Plan.jac_pattern`). model.c offers it as
 `jacobian_sparse` up to `SPARSE_JACOBIAN_MAX_STATES` states and, up to
 `JACOBIAN_MAX_STATES`, also as the dense `jacobian`. It is dropped when its algorithm exceeds
 `JACOBIAN_MAX_INSTRUCTIONS`, to bound the generated code size; the pattern
-stays. With a Newton block in the ODE (which would need the implicit-function
-theorem at run time) there is no analytic Jacobian, but the pattern is still
+stays. With a Newton block among the derivative blocks (which would need the
+implicit-function theorem at run time) there is no analytic Jacobian, but the pattern is still
 derived structurally (`structural_pattern`: which states each block's
 unknowns depend on, through every block), so the runtime's finite
 differences perturb groups of independent states together.
@@ -157,6 +162,9 @@ class Plan:
     computed_params: list[int] = field(default_factory=list)
     # the CSC sparsity of d(dx)/dx: (colptr, rowind), or None when unknown
     jac_pattern: tuple[list[int], list[int]] | None = None
+    # ode_steps[:n_derivative_steps] compute every variable the state derivatives
+    # depend on (the model's `derivatives`); the rest only outputs. None: all steps
+    n_derivative_steps: int | None = None
 
 
 # ---------------------------------------------------------------- Expr -> SX
@@ -437,7 +445,12 @@ class _Planner:
                             "block computes it")
 
     def run(self, blocks: list[Block]) -> list[Step]:
-        for number, block in enumerate(blocks, 1):
+        return self.run_numbered(list(enumerate(blocks, 1)))
+
+    def run_numbered(self, blocks: list[tuple[int, Block]]) -> list[Step]:
+        """Steps for (block number, block) pairs, appended to the steps planned so
+        far (a chunk never spans two calls); returns all steps."""
+        for number, block in blocks:
             slots = [self.index.slot(u) for u in block.unknowns]
             call = _opaque_call(block, self.model.functions)
             if call is not None:
@@ -728,16 +741,62 @@ def structural_pattern(model: CausalModel, index: _Index) -> tuple[list[int], li
     return (colptr, rowind) if rowind else None
 
 
+def _block_reads(block: Block) -> set[Var]:
+    """The variables a block's kernel reads: its solution, else its equations
+    (which also name its unknowns; those are skipped by the caller)."""
+    if block.solution is not None:
+        return variables(block.solution)
+    out: set[Var] = set()
+    for eq in block.equations:
+        out |= variables(eq.lhs)
+        out |= variables(eq.rhs)
+    return out
+
+
+def derivative_blocks(model: CausalModel, index: _Index) -> set[int]:
+    """Positions in model.blocks of the blocks the state derivatives depend on:
+    backward reachability from the der slots through what each block reads.
+    The others compute outputs only (sensors, powers nobody reads); they are
+    left out of `derivatives`, which the integrators call at every stage."""
+    producer: dict[int, int] = {}
+    for k, block in enumerate(model.blocks):
+        for u in block.unknowns:
+            slot = index.var.get((u.name, u.der))
+            if slot is not None:
+                producer[slot] = k
+    stack = [producer[s] for s in index.der_slots if s in producer]
+    needed: set[int] = set()
+    while stack:
+        k = stack.pop()
+        if k in needed:
+            continue
+        needed.add(k)
+        for var in _block_reads(model.blocks[k]):
+            j = producer.get(index.var.get((var.name, var.der), -1))
+            if j is not None and j not in needed:
+                stack.append(j)
+    return needed
+
+
 def plan(model: CausalModel) -> Plan:
-    """All kernels of a model, in the order model.c calls them."""
+    """All kernels of a model, in the order model.c calls them. The ODE steps
+    are the derivative blocks (BLT order), then the output-only blocks: an
+    output-only block reads nothing computed after it, and no derivative block
+    reads an output-only one (the planner's strict check would say so)."""
     index = _Index(model)
     kinds = param_kinds(model)
     bind, computed = _bind_kernel(model, index, kinds)
     start = _start_kernel(model, index)
     init_steps = _Planner(model, index, "init", strict=False).run(model.initial_blocks)
-    ode_steps = _Planner(model, index, "ode", strict=True).run(model.blocks)
-    jacobian, note, pattern = _jacobian_kernel(model, index, ode_steps)
-    return Plan(bind, start, init_steps, ode_steps, jacobian, note, computed, pattern)
+    needed = derivative_blocks(model, index)
+    numbered = list(enumerate(model.blocks, 1))
+    planner = _Planner(model, index, "ode", strict=True)
+    planner.run_numbered([nb for nb in numbered if nb[0] - 1 in needed])
+    n_derivative_steps = len(planner.steps)
+    ode_steps = planner.run_numbered([nb for nb in numbered if nb[0] - 1 not in needed])
+    jacobian, note, pattern = _jacobian_kernel(model, index, ode_steps[:n_derivative_steps])
+    return Plan(bind, start, init_steps, ode_steps, jacobian, note, computed, pattern,
+                n_derivative_steps)
 
 
 # ---------------------------------------------------------------- events

@@ -131,6 +131,11 @@ InputRef = Callable[[int, int], str]  # (input index, nonzero) -> C expression
 OutputRef = Callable[[int, int], str]  # (output index, nonzero) -> C lvalue
 
 
+# the templates with positional fields, for a quick str.format(*operands)
+_UNARY_POS = {op: t.replace("{a}", "{0}") for op, t in _UNARY.items()}
+_BINARY_POS = {op: t.replace("{a}", "{0}").replace("{b}", "{1}") for op, t in _BINARY.items()}
+
+
 class _Algorithm:
     """f's instructions as C assignments, with what each reads and writes.
 
@@ -142,35 +147,49 @@ class _Algorithm:
         self.kind: list[str] = []
         self.dst: list[int] = []  # work value written (-1 for 'out')
         self.reads: list[tuple[int, ...]] = []  # work values read
-        self.text: list[str] = []  # 'op': right-hand side over {w0},{w1}; 'in'/'out': the C ref
+        # 'op': right-hand side over {0}, {1} (the work values read); 'in'/'out': the C ref
+        self.text: list[str] = []
+        # a hot loop (one pass per casadi instruction): locals only
+        kind, dst, reads, text = self.kind, self.dst, self.reads, self.text
         ident = f.instruction_id
         ins = f.instruction_input
         outs = f.instruction_output
+        binary, unary = _BINARY_POS, _UNARY_POS
+        op_input, op_output, op_const = ca.OP_INPUT, ca.OP_OUTPUT, ca.OP_CONST
         for k in range(f.n_instructions()):
             op = ident(k)
-            if op == ca.OP_INPUT:
+            if op == op_input:
                 src = ins(k)
-                self._add("in", outs(k)[0], (), input_ref(src[0], src[1]))
-            elif op == ca.OP_OUTPUT:
-                dst = outs(k)
-                self._add("out", -1, (ins(k)[0],), output_ref(dst[0], dst[1]))
-            elif op == ca.OP_CONST:
-                self._add("op", outs(k)[0], (), c_double(f.instruction_constant(k)))
-            elif op in _BINARY:
+                kind.append("in")
+                dst.append(outs(k)[0])
+                reads.append(())
+                text.append(input_ref(src[0], src[1]))
+            elif op == op_output:
+                out = outs(k)
+                kind.append("out")
+                dst.append(-1)
+                reads.append((ins(k)[0],))
+                text.append(output_ref(out[0], out[1]))
+            elif op == op_const:
+                kind.append("op")
+                dst.append(outs(k)[0])
+                reads.append(())
+                text.append(c_double(f.instruction_constant(k)))
+            elif op in binary:
                 a, b = ins(k)[:2]
-                self._add("op", outs(k)[0], (a, b), _BINARY[op].format(a="{w0}", b="{w1}"))
-            elif op in _UNARY:
-                self._add("op", outs(k)[0], (ins(k)[0],), _UNARY[op].format(a="{w0}"))
+                kind.append("op")
+                dst.append(outs(k)[0])
+                reads.append((a, b))
+                text.append(binary[op])
+            elif op in unary:
+                kind.append("op")
+                dst.append(outs(k)[0])
+                reads.append((ins(k)[0],))
+                text.append(unary[op])
             else:
                 raise UnsupportedOperation(
                     f"cprinter: casadi {op_name(op)} (id {op}) in function {f.name()!r} "
                     "has no C translation")
-
-    def _add(self, kind: str, dst: int, reads: tuple[int, ...], text: str) -> None:
-        self.kind.append(kind)
-        self.dst.append(dst)
-        self.reads.append(reads)
-        self.text.append(text)
 
     def __len__(self) -> int:
         return len(self.kind)
@@ -189,19 +208,22 @@ def _print_segment(alg: _Algorithm, start: int, stop: int,
     read: set[int] = set()
     live_in: list[int] = []
     body: list[str] = []
+    emit = body.append
+    kinds, dsts, all_reads, texts = alg.kind, alg.dst, alg.reads, alg.text
     for k in range(start, stop):
-        kind, dst, reads, text = alg.kind[k], alg.dst[k], alg.reads[k], alg.text[k]
+        kind, dst, reads, text = kinds[k], dsts[k], all_reads[k], texts[k]
         for w in reads:
-            if w not in written and w not in read:
+            if w not in read and w not in written:
                 live_in.append(w)
             read.add(w)
         if kind == "in":
-            body.append(f"w{dst} = {text};")
+            emit(f"w{dst} = {text};")
         elif kind == "out":
-            body.append(f"{text} = w{reads[0]};")
+            emit(f"{text} = w{reads[0]};")
+        elif reads:
+            emit(f"w{dst} = " + text.format(*[f"w{w}" for w in reads]) + ";")
         else:
-            rhs = text.format(**{f"w{n}": f"w{w}" for n, w in enumerate(reads)})
-            body.append(f"w{dst} = {rhs};")
+            emit(f"w{dst} = {text};")
         if dst >= 0:
             written.add(dst)
     decls: list[str] = []
@@ -255,7 +277,5 @@ def kernel_signature(name: str, params: Sequence[tuple[str, str]]) -> str:
 
 
 def _void_unused(params: Sequence[tuple[str, str]], lines: list[str]) -> list[str]:
-    used: set[str] = set()
-    for line in lines:
-        used.update(_IDENT.findall(line))
+    used = set(_IDENT.findall("\n".join(lines)))
     return [f"(void){p_name};" for _, p_name in params if p_name not in used]

@@ -320,6 +320,10 @@ def context(model: CausalModel) -> dict[str, Any]:
                         c_names)
     ode_calls = _steps(the_plan.ode_steps, len(model.blocks), False, names, kernels, loops,
                        c_names)
+    # one call per step: the derivative steps come first (casadi_backend.plan)
+    n_der = the_plan.n_derivative_steps
+    if n_der is None:
+        n_der = len(ode_calls)
     if the_plan.jacobian is not None:
         kernels.append(_kernel_record(the_plan.jacobian, "jacobian_kernel", _JAC_PARAMS, names,
                                       ["d(dx)/dx: the nonzeros, in the order of jac_rowind"]))
@@ -388,7 +392,8 @@ def context(model: CausalModel) -> dict[str, Any]:
         "bind_calls": bind_calls,
         "start_calls": start_calls,
         "init_calls": init_calls,
-        "ode_calls": ode_calls,
+        "derivative_calls": ode_calls[:n_der],
+        "output_calls": ode_calls[n_der:],
         "has_jacobian": dense_jacobian,
         "has_sparse_jacobian": the_plan.jacobian is not None and pattern is not None,
         "jac_nnz": len(pattern[1]) if pattern else 0,

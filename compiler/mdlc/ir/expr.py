@@ -240,65 +240,75 @@ def _wrap(s: str, prec: int, outer: int) -> str:
 
 
 def _text(e: Expr, outer: int) -> str:
-    if isinstance(e, Num):
-        v = e.value
-        return repr(int(v)) if v == int(v) and abs(v) < 1e15 else repr(v)
-    if isinstance(e, Var):
-        s = e.name
-        for _ in range(e.der):
+    # a hot path (comments of the generated code): exact type tests, most
+    # frequent first
+    t = type(e)
+    if t is Var:
+        s = e.name  # type: ignore[union-attr]
+        for _ in range(e.der):  # type: ignore[union-attr]
             s = f"der({s})"
         return s
-    if isinstance(e, Time):
+    if t is BinOp:
+        op = e.op  # type: ignore[union-attr]
+        p = _PREC[op]
+        right_p = p + 1 if op in "-/^" else p
+        left_p = p + 1 if op == "^" else p
+        s = f"{_text(e.left, left_p)} {op} {_text(e.right, right_p)}"  # type: ignore[union-attr]
+        return f"({s})" if p < outer else s
+    if t is Num:
+        v = e.value  # type: ignore[union-attr]
+        return repr(int(v)) if v == int(v) and abs(v) < 1e15 else repr(v)
+    if t is Time:
         return "time"
-    if isinstance(e, Neg):
-        return _wrap("-" + _text(e.operand, _PREC["neg"] + 1), _PREC["neg"], outer)
-    if isinstance(e, Not):
-        return _wrap("not " + _text(e.operand, _PREC["not"] + 1), _PREC["not"], outer)
-    if isinstance(e, Call):
-        return f"{e.func}({', '.join(_text(a, 0) for a in e.args)})"
-    if isinstance(e, If):
-        return _wrap(f"if {_text(e.cond, 0)} then {_text(e.then, 0)} else {_text(e.orelse, 0)}",
+    if t is Neg:
+        return _wrap("-" + _text(e.operand, _PREC["neg"] + 1), _PREC["neg"], outer)  # type: ignore[union-attr]
+    if t is Not:
+        return _wrap("not " + _text(e.operand, _PREC["not"] + 1), _PREC["not"], outer)  # type: ignore[union-attr]
+    if t is Call:
+        return f"{e.func}({', '.join(_text(a, 0) for a in e.args)})"  # type: ignore[union-attr]
+    if t is If:
+        return _wrap(f"if {_text(e.cond, 0)} then {_text(e.then, 0)} else {_text(e.orelse, 0)}",  # type: ignore[union-attr]
                      0, outer + 1 if outer else 0)
-    if isinstance(e, BinOp):
-        p = _PREC[e.op]
-        right_p = p + 1 if e.op in "-/^" else p
-        left_p = p + 1 if e.op == "^" else p
-        return _wrap(f"{_text(e.left, left_p)} {e.op} {_text(e.right, right_p)}", p, outer)
-    if isinstance(e, Compare):
+    if t is Compare:
         p = _PREC["cmp"]
-        return _wrap(f"{_text(e.left, p + 1)} {e.op} {_text(e.right, p + 1)}", p, outer)
-    if isinstance(e, Logic):
-        p = _PREC[e.op]
-        return _wrap(f"{_text(e.left, p)} {e.op} {_text(e.right, p + 1)}", p, outer)
+        return _wrap(f"{_text(e.left, p + 1)} {e.op} {_text(e.right, p + 1)}", p, outer)  # type: ignore[union-attr]
+    if t is Logic:
+        p = _PREC[e.op]  # type: ignore[union-attr]
+        return _wrap(f"{_text(e.left, p)} {e.op} {_text(e.right, p + 1)}", p, outer)  # type: ignore[union-attr]
     raise TypeError(e)
 
 
 # ---------------------------------------------------------------- building helpers
 
+def _is(e: Expr, value: float) -> bool:
+    """e == Num(value), without the dataclass comparison (a hot path)."""
+    return type(e) is Num and e.value == value  # type: ignore[union-attr]
+
+
 def add(a: Expr, b: Expr) -> Expr:
-    if a == ZERO:
+    if _is(a, 0.0):
         return b
-    if b == ZERO:
+    if _is(b, 0.0):
         return a
-    if isinstance(b, Neg):
-        return BinOp("-", a, b.operand)
+    if type(b) is Neg:
+        return BinOp("-", a, b.operand)  # type: ignore[union-attr]
     return BinOp("+", a, b)
 
 
 def sub(a: Expr, b: Expr) -> Expr:
-    if b == ZERO:
+    if _is(b, 0.0):
         return a
-    if a == ZERO:
+    if _is(a, 0.0):
         return neg(b)
     return BinOp("-", a, b)
 
 
 def mul(a: Expr, b: Expr) -> Expr:
-    if a == ZERO or b == ZERO:
+    if _is(a, 0.0) or _is(b, 0.0):
         return ZERO
-    if a == ONE:
+    if _is(a, 1.0):
         return b
-    if b == ONE:
+    if _is(b, 1.0):
         return a
     return BinOp("*", a, b)
 
