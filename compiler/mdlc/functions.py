@@ -497,7 +497,7 @@ def attach_functions(causal: CausalModel, flat: FlatModel) -> None:
         _check_call_block(block, causal.functions)
     if not any(fv.hidden for _, fv in causal.outputs):
         return
-    causal.hidden = [(v, fv) for v, fv in causal.outputs if fv.hidden]
+    causal.hidden += [(v, fv) for v, fv in causal.outputs if fv.hidden]  # after structure's
     causal.outputs = [(v, fv) for v, fv in causal.outputs if not fv.hidden]
 
 

@@ -134,11 +134,11 @@ typedef struct mdlc_model {
 
     /* ---- optional */
 
-    /* dx at (t, x) like evaluate, computing only the variables the
-     * derivatives depend on: the other entries of v keep their old values
-     * (v is not consistent with (t, x) afterwards; call evaluate before
-     * reading it). The integrators call this at every stage. May be NULL:
-     * evaluate is used. */
+    /* dx at (t, x) like evaluate, computing only the variables that dx,
+     * zero_crossings and check_assertions read: the other entries of v keep
+     * their old values (call evaluate before reading them). The integrators
+     * call this at every stage, the event search at every accepted step.
+     * May be NULL: evaluate is used. */
     int (*derivatives)(double t, const double *x, const double *p, double *v, double *dx);
 } mdlc_model;
 

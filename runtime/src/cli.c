@@ -120,7 +120,9 @@ static int unknown_param(const mdlc_model *m, const char *name)
     }
     for (int i = 0; i < m->n_vars; i++)
         if (strcmp(name, m->vars[i].name) == 0)
-            return usage_error("unknown parameter '%s' (it is a variable, not a parameter)", name);
+            return usage_error("'%s' cannot be set: it is a variable, not a parameter (computed by"
+                               " the model's equations, or by the initialization for a"
+                               " parameter with fixed = false)", name);
     if (best)
         return usage_error("unknown parameter '%s'; did you mean '%s'?", name, best);
     return usage_error("unknown parameter '%s' (see --list-vars)", name);

@@ -61,16 +61,32 @@ void mdlc_events_free(mdlc_events *e)
     e->mem = NULL;
 }
 
-/* Evaluate at (t, x): v, dx/dt into f, the zero crossings into g. */
-static int point(mdlc_events *e, double t, const double *x, double *f, double *g)
+/* Evaluate at (t, x): dx/dt into f, the zero crossings into g; v complete
+ * (evaluate) or only what dx, g and the assertions read (derivatives: the
+ * search between events, which makes v complete before it returns). */
+static int evaluate_point(mdlc_events *e, double t, const double *x, double *f, double *g,
+                          int complete)
 {
     const mdlc_model *m = e->m;
+    int (*fn)(double, const double *, const double *, double *, double *) =
+        complete || !m->derivatives ? m->evaluate : m->derivatives;
     mdlc_report_clear();
-    if (m->evaluate(t, x, e->p, e->v, f) >= MDLC_DISCARD)
+    if (fn(t, x, e->p, e->v, f) >= MDLC_DISCARD)
         return mdlc_solver_fail(t, "model evaluation failed");
     if (e->nz > 0 && m->zero_crossings(t, x, e->p, e->v, g) >= MDLC_DISCARD)
         return mdlc_solver_fail(t, "the zero-crossing functions failed");
     return MDLC_OK;
+}
+
+static int point(mdlc_events *e, double t, const double *x, double *f, double *g)
+{
+    return evaluate_point(e, t, x, f, g, 1);
+}
+
+/* the search between events: v holds what g and the assertions read */
+static int search_point(mdlc_events *e, double t, const double *x, double *f, double *g)
+{
+    return evaluate_point(e, t, x, f, g, 0);
 }
 
 /* g_k is on the other side than at the last event (0 is no side yet). */
@@ -150,7 +166,7 @@ static int locate(mdlc_events *e, double t1, int time_event_at_t1, double *te)
             if (!(c > a + 0.25 * tol && c < b - 0.25 * tol))
                 c = 0.5 * (a + b);
             hermite(e, t1, c, e->xc);
-            if (point(e, c, e->xc, e->fc, e->gc) != MDLC_OK)
+            if (search_point(e, c, e->xc, e->fc, e->gc) != MDLC_OK)
                 return MDLC_ERROR;
             if (crossed(e, k, e->gc[k])) { /* the root is in [a, c] */
                 b = c;
@@ -181,7 +197,7 @@ static int locate(mdlc_events *e, double t1, int time_event_at_t1, double *te)
     } else if (tb < t1 && pending) {
         double tm = tb + window;
         hermite(e, t1, tm, e->xc);
-        if (point(e, tm, e->xc, e->fc, e->gc) != MDLC_OK)
+        if (search_point(e, tm, e->xc, e->fc, e->gc) != MDLC_OK)
             return MDLC_ERROR;
         if (more_crossed(e, e->gb, e->gc)) {
             tb = tm;
@@ -229,7 +245,7 @@ int mdlc_events_advance(mdlc_events *e, mdlc_solver *s, double tout, int *found)
             break;
         double t1 = s->t, te;
         memcpy(e->x1, e->x, (size_t)e->ns * sizeof *e->x);
-        if ((st = point(e, t1, e->x1, e->f1, e->g1)) != MDLC_OK)
+        if ((st = search_point(e, t1, e->x1, e->f1, e->g1)) != MDLC_OK)
             break;
         if (!any_crossed(e, e->g1)) {
             if ((st = assertions(e, t1)) != MDLC_OK)
@@ -257,6 +273,11 @@ int mdlc_events_advance(mdlc_events *e, mdlc_solver *s, double tout, int *found)
     s->one_step = 0;
     s->exact_tout = exact;
     if (st != MDLC_OK)
+        return MDLC_ERROR;
+    /* v complete at the point reached (an event's point was evaluated so already;
+     * evaluate gives the same dx and g as derivatives: the same kernels) */
+    if (!*found && m->derivatives && steps > 0 &&
+        point(e, s->t, e->x0, e->fc, e->gc) != MDLC_OK)
         return MDLC_ERROR;
     if (!*found && time_event) {
         *found = MDLC_FOUND_TIME_EVENT;

@@ -25,11 +25,11 @@ needs Newton: `jacobian_sparse` (CSC nonzeros) up to 20 000 states, the dense
 is always filled, structurally when there is a Newton block, and
 `state_nominal` holds the states' `nominal` values.
 
-Derivatives only: the ODE blocks the state derivatives depend on (backward
-reachability from the der() slots, casadi_backend.derivative_blocks) come
-first; `derivatives` runs only those (the integrators call it at every
-stage), `evaluate` runs them and then the output-only blocks (sensors, powers
-nobody reads). The analytic Jacobian is composed from the derivative blocks
+Derivatives only: the ODE blocks the state derivatives, zero crossings and
+assertions depend on (backward reachability, casadi_backend.derivative_blocks)
+come first; `derivatives` runs only those (the integrators call it at every
+stage, the event search at every accepted step), `evaluate` runs them and
+then the output-only blocks (sensors, powers nobody reads). The analytic Jacobian is composed from the derivative blocks
 alone, so a Newton block that only computes outputs does not prevent it.
 
 Events (templates/c/events.c.j2, records from ctarget._events): the event

@@ -36,7 +36,9 @@ How blocks become kernels (`plan`):
   for them, and an update kernel writes them into v after convergence.
 
 Derivatives only (`plan`, `derivative_blocks`): the ODE steps are the blocks
-the state derivatives depend on, in BLT order, then the output-only blocks;
+the state derivatives (and the zero-crossing functions and assertions, which
+the event search checks at every accepted step) depend on, in BLT order, then
+the output-only blocks;
 `Plan.n_derivative_steps` says where the first group ends (the model's
 `derivatives` callback runs it alone). Chunks never span the two groups.
 
@@ -162,8 +164,9 @@ class Plan:
     computed_params: list[int] = field(default_factory=list)
     # the CSC sparsity of d(dx)/dx: (colptr, rowind), or None when unknown
     jac_pattern: tuple[list[int], list[int]] | None = None
-    # ode_steps[:n_derivative_steps] compute every variable the state derivatives
-    # depend on (the model's `derivatives`); the rest only outputs. None: all steps
+    # ode_steps[:n_derivative_steps] compute every variable the state derivatives,
+    # zero crossings and assertions depend on (the model's `derivatives`); the
+    # rest only outputs. None: all steps
     n_derivative_steps: int | None = None
 
 
@@ -289,7 +292,8 @@ class _Index:
         # what only events change: read by the ODE, computed by no block
         info = model.events if isinstance(model.events, EventInfo) else None
         self.known_slots = [n_vars + k for k in range(len(model.memory))] + \
-            ([self.slot(Var(n)) for n in info.when_assigned] if info is not None else [])
+            ([self.slot(Var(n)) for n in info.when_assigned] if info is not None else []) + \
+            [self.slot(Var(n)) for n in model.initial_parameters]  # computed at initialization
 
     def slot(self, var: Var) -> int:
         try:
@@ -754,17 +758,26 @@ def _block_reads(block: Block) -> set[Var]:
 
 
 def derivative_blocks(model: CausalModel, index: _Index) -> set[int]:
-    """Positions in model.blocks of the blocks the state derivatives depend on:
-    backward reachability from the der slots through what each block reads.
-    The others compute outputs only (sensors, powers nobody reads); they are
-    left out of `derivatives`, which the integrators call at every stage."""
+    """Positions in model.blocks of the blocks the state derivatives, the
+    zero-crossing functions and the assertions depend on: backward
+    reachability from those through what each block reads. The others
+    compute outputs only (sensors, powers nobody reads); they are left out of
+    `derivatives`, which the integrators call at every stage and the event
+    search at every accepted step."""
     producer: dict[int, int] = {}
     for k, block in enumerate(model.blocks):
         for u in block.unknowns:
             slot = index.var.get((u.name, u.der))
             if slot is not None:
                 producer[slot] = k
-    stack = [producer[s] for s in index.der_slots if s in producer]
+    seeds = list(index.der_slots)
+    info = model.events
+    if isinstance(info, EventInfo):
+        watched = [e for r in info.relations for e in (r.left, r.right)] + \
+            [a.condition for a in info.assertions]
+        seeds += [slot for e in watched for var in variables(e)
+                  if (slot := index.var.get((var.name, var.der))) is not None]
+    stack = [producer[s] for s in seeds if s in producer]
     needed: set[int] = set()
     while stack:
         k = stack.pop()

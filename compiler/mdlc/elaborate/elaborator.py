@@ -427,6 +427,13 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 var.fixed = bool(self.eval_number(val, sub.span))
             else:
                 setattr(var, name, self.eval_number(val, sub.span))
+        if var.variability == "parameter" and var.fixed is False and var.binding is not None:
+            # MLS 8.6: a parameter with fixed = false is an unknown of the initialization
+            # problem (structure computes it there); its binding is an initial equation
+            owner = inst.path.rsplit(".", 1)[0] if "." in inst.path else ""
+            self.initial_equations.append(FlatEquation(fx.Var(inst.path), var.binding, owner,
+                                                       decl.span, "initial"))
+            var.binding = None
         if var.variability in ("parameter", "constant") and var.binding is None:
             if var.start is not None:
                 var.binding = var.start  # Modelica: a parameter without binding takes its start

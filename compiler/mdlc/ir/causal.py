@@ -57,6 +57,10 @@ class CausalModel:
     # when every state simply takes its start value
     initial_blocks: list[Block] = field(default_factory=list)
     initial_unknown_states: list[str] = field(default_factory=list)
+    # parameters with fixed = false, and the parameters bound to them: unknowns of
+    # the initialization problem, constant afterwards. They are outputs (in v, after
+    # the continuous unknowns) that the ODE reads and no ODE block computes.
+    initial_parameters: list[str] = field(default_factory=list)
     experiment: Experiment = field(default_factory=Experiment)
     source_files: list[str] = field(default_factory=list)
     # ir.source.Diagnostic warnings of the structure stage (e.g. a fixed start

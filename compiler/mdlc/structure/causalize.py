@@ -24,6 +24,7 @@ by an ordinary equation (`off = s < 0`) is an ordinary unknown.
 """
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 
 from ..ir import expr as fx
@@ -63,6 +64,12 @@ def causalize(eqs: Equations) -> CausalModel:
     # parameters, and what only events change: known to the continuous part
     params = {n for n, v in variables.items() if v.variability in ("parameter", "constant")}
     params |= set(when_assigned) | set(memory)
+    # parameters with fixed = false (and those bound to them) stay known to the
+    # continuous part; the initialization problem computes them
+    parameter_order = _parameter_order(variables)
+    init_params = _initial_parameters(parameter_order)
+    if info is not None and init_params:
+        _check_samples(info, set(init_params))
     _check_when_assigned(eqs.equations, when_assigned, params)
     equations, aliases = _eliminate_aliases(eqs.equations, variables, params, eqs.state_priority)
     _check_unknown_names(equations, variables)
@@ -142,6 +149,8 @@ def causalize(eqs: Equations) -> CausalModel:
         emit(name, der + 1)
     for name, der in unknowns:
         emit(name, der)
+    for name in init_params:
+        emit(name, 0)
     for name in when_assigned:
         emit(name, 0)
     alias_blocks = []
@@ -155,9 +164,12 @@ def causalize(eqs: Equations) -> CausalModel:
     state_list = [State(name, _start(variables[name]), bool(variables[name].fixed)) if der == 0
                   else State(name, fx.ZERO, False, der)  # der(x) has no start attribute
                   for name, der in state_keys]
+    computed_at_init = set(init_params)
     model = CausalModel(name=eqs.flat.name, states=state_list, outputs=outputs,
-                        parameters=_parameter_order(variables),
+                        parameters=[fv for fv in parameter_order
+                                    if fv.name not in computed_at_init],
                         blocks=blocks, experiment=eqs.flat.experiment)
+    model.initial_parameters = init_params
     if info is not None:
         model.events = _reinit_states(info, aliases, state_set, blocks, eqs)
         model.memory = memory
@@ -167,7 +179,8 @@ def causalize(eqs: Equations) -> CausalModel:
     dependent = sorted({n for n, d in present if d == 0 and (n, 0) not in state_set
                         and n in variables and ((n, 1) in present or variables[n].fixed)},
                        key=lambda n: pos.get(n, len(pos)))
-    _initialization(model, eqs, all_eqs, unknowns, dependent, params, variables, aliases)
+    _initialization(model, eqs, all_eqs, unknowns, dependent, params, variables, aliases,
+                    init_params)
     return model
 
 
@@ -526,7 +539,8 @@ def _differentiate(eq: Equation, params: set[str]) -> Equation:
 
 def _initialization(model: CausalModel, eqs: Equations, ode_eqs: list[Equation],
                     unknowns: list[tuple[str, int]], dependent: list[str], params: set[str],
-                    variables: dict[str, FlatVariable], aliases) -> None:
+                    variables: dict[str, FlatVariable], aliases,
+                    init_params: list[str]) -> None:
     """The initial problem at the start time: the ODE's equations, the initial
     equations, and `x = start` for every dependent state x with fixed = true
     (a variable whose derivative occurs but which index reduction made
@@ -541,6 +555,16 @@ def _initialization(model: CausalModel, eqs: Equations, ode_eqs: list[Equation],
     * A state no equation determines keeps its start value (the Modelica
       default), unless it has an explicit fixed = false: then the system is
       under-determined, an error naming the state.
+    * der(v) in an initial equation, with v algebraic (not a state): the
+      block of the ODE that computes v is differentiated (and, in turn, the
+      blocks computing the variables whose derivatives that needs), so der(v)
+      is expressed through the state derivatives; the derivatives are extra
+      unknowns of the initial problem only (CausalModel.hidden).
+    * A parameter with fixed = false is an unknown here (its start value the
+      Newton guess), and so is a parameter bound to one: `q = binding` joins
+      the initial equations. Both must be determined. A state whose start
+      value reads such a parameter starts from an initial equation
+      `x = start` (fixed = true) or from the parameters' guesses.
     """
     def replace(v: fx.Var) -> fx.Expr | None:
         if v.name not in aliases:
@@ -555,13 +579,22 @@ def _initialization(model: CausalModel, eqs: Equations, ode_eqs: list[Equation],
         if fv.fixed and fv.start is not None:
             extra.append(Equation(fx.Var(name), fv.start, "initial",
                                   f"start value of {name} (fixed = true)", fv.span))
+    init += _initial_parameter_equations(model, init_params, variables)
     free = [s for s in model.states if not s.fixed]
     if not init and not extra:
         _check_determined(free, set(), variables)
+        _check_parameters_determined(init_params, set(), variables)
         return
     candidates = [(s.name, s.der) for s in free]
+    param_keys = [(n, 0) for n in init_params]
+    known = set(unknowns) | {(s.name, s.der) for s in model.states} | set(param_keys)
+    derived, derived_keys = _initial_derivatives(init, model.blocks, known, params, variables)
+    init += derived
+    # the derivatives only the initial problem needs: v slots that are no CSV columns
+    model.hidden += [(fx.Var(n, d), dataclasses.replace(variables[n], hidden=True))
+                     for n, d in derived_keys]
     all_eqs = ode_eqs + init + extra
-    cols = unknowns + candidates
+    cols = unknowns + param_keys + derived_keys + candidates
     col = {k: j for j, k in enumerate(cols)}
 
     def incidence(eq_list: list[Equation]) -> list[list[int]]:
@@ -598,7 +631,8 @@ def _initialization(model: CausalModel, eqs: Equations, ode_eqs: list[Equation],
             return
     # prefer matching the ODE unknowns; the free states take what is left
     eq_to_var, _ = preferred_matching(eq_to_vars, len(cols),
-                                      [0] * len(unknowns) + [1] * len(candidates))
+                                      [0] * (len(unknowns) + len(param_keys) + len(derived_keys))
+                                      + [1] * len(candidates))
     unmatched_eqs = [k for k, v in enumerate(eq_to_var) if v < 0]
     if unmatched_eqs:
         raise _structural_error(all_eqs, unmatched_eqs,
@@ -607,9 +641,145 @@ def _initialization(model: CausalModel, eqs: Equations, ode_eqs: list[Equation],
     matched = {cols[v] for v in eq_to_var if v >= 0}
     chosen = [k for k in candidates if k in matched]
     _check_determined(free, matched, variables)
+    _check_parameters_determined(init_params, matched, variables)
     model.initial_unknown_states = [_name(k) for k in chosen]
-    model.initial_blocks = _sort(all_eqs, unknowns + chosen, params, variables,
-                                 "the initialization problem")
+    model.initial_blocks = _sort(all_eqs, unknowns + param_keys + derived_keys + chosen, params,
+                                 variables, "the initialization problem")
+
+
+def _initial_derivatives(init: list[Equation], blocks: list[Block],
+                         known: set[tuple[str, int]], params: set[str],
+                         variables: dict[str, FlatVariable]
+                         ) -> tuple[list[Equation], list[tuple[str, int]]]:
+    """The equations and unknowns that give every derivative the initial
+    equations use but the ODE does not compute: for der(v), the time
+    derivative of the ODE block computing v (k equations, linear in the k
+    derivatives of the block's unknowns), recursively for what those need."""
+    computed_by = {(u.name, u.der): b for b in blocks for u in b.unknowns}
+    have = set(known)
+    new_eqs: list[Equation] = []
+    new_keys: list[tuple[str, int]] = []
+
+    def need(key: tuple[str, int], eq: Equation) -> None:
+        name, der = key
+        if key in have or der == 0 or name in params or name not in variables:
+            return  # known, or not a derivative (the matching reports what is missing)
+        need((name, der - 1), eq)
+        block = computed_by.get((name, der - 1))
+        what = fx.to_text(fx.Var(name, der))
+        if block is None:
+            raise MdlcError(f"{what} in this initial equation: {fx.to_text(fx.Var(name, der - 1))}"
+                            " is computed by no equation of the model that could be "
+                            "differentiated", eq.span, notes=(_describe(eq),))
+        keys = [(u.name, u.der + 1) for u in block.unknowns]
+        taken = [k for k in keys if k in have]
+        if taken:
+            raise MdlcError(f"{what} in this initial equation: it needs the time derivative of "
+                            f"the equations computing {name}, but {_name(taken[0])} is already "
+                            "computed otherwise (index reduction); write the initial equation "
+                            "in terms of the states", eq.span, notes=(_describe(eq),))
+        try:
+            derived = [_differentiate(e, params) for e in block.equations]
+        except TypeError:
+            raise MdlcError(f"{what} in this initial equation: the equations computing {name} "
+                            "cannot be differentiated (a function without a known derivative)",
+                            eq.span, notes=tuple(_describe(e) for e in block.equations[:3])) \
+                from None
+        derived = [Equation(d.lhs, d.rhs, "initial", d.origin, d.span) for d in derived]
+        have.update(keys)
+        new_keys.extend(keys)
+        new_eqs.extend(derived)
+        derived_block = Block(tuple(fx.Var(*k) for k in keys), tuple(derived))
+        for k in keys:
+            computed_by[k] = derived_block
+        for d in derived:
+            for v in sorted(fx.variables(fx.sub(d.lhs, d.rhs)), key=lambda v: (v.name, v.der)):
+                need((v.name, v.der), eq)
+
+    for eq in init:
+        for v in sorted(fx.variables(fx.sub(eq.lhs, eq.rhs)), key=lambda v: (v.name, v.der)):
+            need((v.name, v.der), eq)
+    return new_eqs, new_keys
+
+
+def _initial_parameters(parameter_order: list[FlatVariable]) -> list[str]:
+    """The parameters with fixed = false and the parameters whose bindings read
+    them (directly or through others), in binding order; none may be structural
+    (its value was needed at compile time, where only its start value exists)."""
+    computed: list[str] = []
+    found: set[str] = set()
+    for fv in parameter_order:
+        if fv.variability != "parameter":
+            continue
+        reads = next((v.name for v in fx.variables(fv.binding) if v.name in found), None) \
+            if fv.binding is not None and fv.fixed is not False else None
+        if fv.fixed is not False and reads is None:
+            continue
+        if fv.structural:
+            why = "it has fixed = false" if reads is None else \
+                f"it is bound to {reads}, a parameter computed at initialization"
+            raise MdlcError(f"parameter {fv.name} is computed at initialization ({why}), but "
+                            "its value is needed when the model is compiled (an array size, "
+                            "a condition that selects equations)", fv.span)
+        computed.append(fv.name)
+        found.add(fv.name)
+    return computed
+
+
+def _check_samples(info: EventInfo, init_params: set[str]) -> None:
+    """The sample instants are set up before initialization: in parameters only."""
+    for smp in info.samples:
+        found = sorted(v.name for part in (smp.start, smp.interval) for v in fx.variables(part)
+                       if v.name in init_params)
+        if found:
+            raise MdlcError(f"sample(): {found[0]} is a parameter computed at initialization "
+                            "(fixed = false, or bound to one), but the start and interval of a "
+                            "sample must be known before it", smp.span)
+
+
+def _initial_parameter_equations(model: CausalModel, init_params: list[str],
+                                 variables: dict[str, FlatVariable]) -> list[Equation]:
+    """`q = binding` for each parameter bound to one computed at initialization,
+    and `x = start` for each fixed state whose start value reads such a
+    parameter; every state whose start reads one becomes an unknown of the
+    initial problem (its guess: the start value at the parameters' guesses)."""
+    found = set(init_params)
+    out = []
+    for name in init_params:
+        fv = variables[name]
+        if fv.fixed is not False and fv.binding is not None:
+            out.append(Equation(fx.Var(name), fv.binding, "initial",
+                                f"binding of parameter {name}", fv.span))
+
+    def guess(v: fx.Var) -> fx.Expr | None:
+        if v.name not in found:
+            return None
+        value = variables[v.name].value
+        return fx.Num(float(value) if value is not None else 0.0)
+    for k, state in enumerate(model.states):
+        if not any(v.name in found for v in fx.variables(state.start)):
+            continue
+        if state.fixed:
+            out.append(Equation(fx.Var(state.name, state.der), state.start, "initial",
+                                f"start value of {state.name} (fixed = true)",
+                                variables[state.name].span))
+        # the start value as a guess in parameters only (what the start kernel reads)
+        model.states[k] = State(state.name, fx.substitute(state.start, guess), False, state.der)
+    return out
+
+
+def _check_parameters_determined(init_params: list[str], matched: set,
+                                 variables: dict[str, FlatVariable]) -> None:
+    undetermined = [n for n in init_params if (n, 0) not in matched]
+    if undetermined:
+        names = ", ".join(undetermined)
+        raise MdlcError([Diagnostic(
+            variables[undetermined[0]].span,
+            f"the initial state is under-determined: parameter {names} "
+            f"{'has' if len(undetermined) == 1 else 'have'} fixed = false (computed at "
+            "initialization), but no initial equation determines "
+            f"{'it' if len(undetermined) == 1 else 'them'}", notes=(
+                "add an initial equation for it, or give it a value (fixed = true)",))])
 
 
 def _check_determined(free: list[State], matched: set, variables: dict[str, FlatVariable]) -> None:
