@@ -6,7 +6,9 @@ nobody reads): the derivative blocks exclude them, `derivatives` gives the
 same dx as `evaluate` (both checked against the circuit's analytic
 derivatives) without touching the output-only entries of v, and a simulation
 through the runtime (whose integrators call `derivatives`) still writes
-every output consistent with its row's states.
+every output consistent with its row's states. A relation on an otherwise
+output-only variable puts it in the derivative set (the event search checks
+the zero crossings after `derivatives`), and its event is found on time.
 """
 from __future__ import annotations
 
