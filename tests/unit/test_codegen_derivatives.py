@@ -159,7 +159,7 @@ def test_derivatives_and_evaluate_give_the_same_dx(causal, tmp_path):
         assert not untouched & {"der(C1.v)", "der(C2.v)", "R1.i", "C2.i", "C1.v", "C2.v"}
 
 
-def test_a_simulation_still_writes_every_output_consistent(causal, tmp_path):
+def test_a_simulation_still_writes_every_output_consistent(tmp_path):
     c = compiled(MODEL, "Split", until="codegen")
     exe = build_executable(c.sources, tmp_path / "split", cache=False)
     for solver in ("dopri5", "bdf"):
