@@ -526,6 +526,22 @@ class _Else(NamedTuple):
     body: tuple
 
 
+def _if_parts(c) -> tuple[tuple, tuple, Token]:
+    """(branches, else body, the closing token) of an if-equation or if-statement:
+    IF cond "then" body (elseif: _Pair)* (else: _Else)? "end" IF."""
+    branches = [(c[1], c[2])]
+    else_body: tuple = ()
+    end_tok = c[0]
+    for x in c[3:]:
+        if isinstance(x, _Pair):
+            branches.append((x.cond, x.then))
+        elif isinstance(x, _Else):
+            else_body = x.body
+        elif isinstance(x, Token):
+            end_tok = x
+    return tuple(branches), else_body, end_tok
+
+
 class _Slot(NamedTuple):  # output_slot of a tuple assignment
     ref: "ast.NameRef | None"
 
@@ -1012,17 +1028,8 @@ class _ToAst(Transformer):
     def if_equation(self, c):
         """if_equation: IF expression "then" equation_list elseif_equation* else_equation?
                         "end" IF comment?"""
-        branches = [(c[1], c[2])]
-        else_body: tuple = ()
-        end_tok = c[0]
-        for x in c[3:]:
-            if isinstance(x, _Pair):
-                branches.append((x.cond, x.then))
-            elif isinstance(x, _Else):
-                else_body = x.body
-            elif isinstance(x, Token):
-                end_tok = x
-        return ast.IfEquation(tuple(branches), else_body, self._sp(c[0], end_tok))
+        branches, else_body, end_tok = _if_parts(c)
+        return ast.IfEquation(branches, else_body, self._sp(c[0], end_tok))
 
     def elseif_equation(self, c):
         """elseif_equation: "elseif" expression "then" equation_list"""
@@ -1106,17 +1113,8 @@ class _ToAst(Transformer):
     def if_statement(self, c):
         """if_statement: IF expression "then" statement_list elseif_statement*
                          else_statement? "end" IF comment?"""
-        branches = [(c[1], c[2])]
-        else_body: tuple = ()
-        end_tok = c[0]
-        for x in c[3:]:
-            if isinstance(x, _Pair):
-                branches.append((x.cond, x.then))
-            elif isinstance(x, _Else):
-                else_body = x.body
-            elif isinstance(x, Token):
-                end_tok = x
-        return ast.IfStatement(tuple(branches), else_body, self._sp(c[0], end_tok))
+        branches, else_body, end_tok = _if_parts(c)
+        return ast.IfStatement(branches, else_body, self._sp(c[0], end_tok))
 
     def elseif_statement(self, c):
         """elseif_statement: "elseif" expression "then" statement_list"""
