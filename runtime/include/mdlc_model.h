@@ -118,10 +118,12 @@ typedef struct mdlc_model {
     int (*zero_crossings)(double t, const double *x, const double *p, const double *v, double *g);
     /* The event iteration at t (v consistent with (t, x)): relations take
      * their values at t, when-clauses fire, discrete variables and pre()
-     * values update until nothing changes; reinit() writes x. `initial` is 1
-     * for the initialization event at the start time (initial() is true,
-     * when-clauses on other conditions do not fire, sample instants at the
-     * start time do). On return v is consistent with (t, x). *flags gets
+     * values update until nothing changes; reinit() writes x. `initial` is
+     * MDLC_AT_INITIALIZATION for the initialization event at the start time
+     * (initial() is true, when-clauses on other conditions do not fire,
+     * sample instants at the start time do), MDLC_AT_TERMINAL for the last
+     * event at the end of a successful run (terminal() is true), else 0.
+     * On return v is consistent with (t, x). *flags gets
      * MDLC_EVENT_* bits. Returns MDLC_OK, or MDLC_ERROR (reported: a failed
      * assert, an iteration that does not settle). */
     int (*event_update)(double t, double *x, const double *p, double *v, int initial, int *flags);
@@ -141,6 +143,12 @@ typedef struct mdlc_model {
      * May be NULL: evaluate is used. */
     int (*derivatives)(double t, const double *x, const double *p, double *v, double *dx);
 } mdlc_model;
+
+/* event_update's `initial` argument: which special event this is */
+enum {
+    MDLC_AT_INITIALIZATION = 1, /* the initialization event: initial() is true */
+    MDLC_AT_TERMINAL = 2        /* the end of a successful run: terminal() is true */
+};
 
 /* event_update *flags */
 enum {

@@ -87,6 +87,16 @@ static int write_row(const mdlc_model *m, mdlc_csv *out, double t, const double 
     return st;
 }
 
+/* Whether a value differs by more than rounding (re-evaluating the same point
+ * may change the last bits of a Newton block's unknowns). */
+static int row_changed(int n, const double *a, const double *b)
+{
+    for (int i = 0; i < n; i++)
+        if (fabs(a[i] - b[i]) > 1e-12 * fmax(1.0, fabs(a[i])))
+            return 1;
+    return 0;
+}
+
 static void terminated(double t)
 {
     mdlc_report(MDLC_OK, "the model called terminate() at t=%.15g: the simulation stops there", t);
@@ -191,6 +201,17 @@ int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc
         if (show)
             pct = progress(o, t, pct);
     }
+    /* the terminal event: terminal() is true; a row after it when it changed anything
+     * (v first made consistent with (t, x) again: a solver restart evaluates ahead) */
+    if (m->evaluate(t, x, p, v, dx) >= MDLC_DISCARD) {
+        mdlc_solver_fail(t, "model evaluation failed");
+        goto done;
+    }
+    memcpy(before + ns, v, (size_t)m->n_vars * sizeof *v);
+    if (mdlc_events_handle(&ev, t, MDLC_AT_TERMINAL, &flags) != MDLC_OK)
+        goto done;
+    if (row_changed(m->n_vars, before + ns, v) && write_row(m, out, t, v, &c_out) != MDLC_OK)
+        goto done;
     st = MDLC_OK;
 done:
     if (holding)

@@ -229,3 +229,28 @@ def test_terminate_and_assert(tmp_path):
     assert proc.returncode != 0
     assert "x fell below the limit" in proc.stderr and "Stops.mdl:8:" in proc.stderr
     assert read_csv(out).time[-1] == pytest.approx(math.log(4), abs=1e-6)
+
+
+TERMINAL = """
+model Term
+  Real x(start = 1, fixed = true);
+  Integer n(start = 0) "times terminal() fired";
+  Real xEnd(start = -1) "x when the run ends";
+equation
+  der(x) = -x;
+  when terminal() then
+    n = pre(n) + 1;
+    xEnd = x;
+  end when;
+  annotation(experiment(StopTime = 1, Interval = 0.25));
+end Term;
+"""
+
+
+def test_terminal_fires_once_at_the_end(tmp_path, simulate):
+    r = simulate(write(tmp_path, "Term", TERMINAL), "--tolerance", "1e-10")
+    t, n = r.time, r["n"]
+    assert np.array_equal(t, [0, 0.25, 0.5, 0.75, 1, 1])  # the row after the terminal event
+    assert np.array_equal(n, [0, 0, 0, 0, 0, 1])
+    assert np.array_equal(r["xEnd"][:-1], [-1] * 5)
+    assert r["xEnd"][-1] == pytest.approx(math.exp(-1), rel=1e-8)

@@ -474,6 +474,7 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
 
     clauses = []
     branch_no = 0
+    uses_terminal = False
     max_values = 1
     for clause in info.whens:
         branches = []
@@ -500,6 +501,7 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
                 actions.append(rec)
             max_values = max(max_values, value)
             names_read = {v.name for v in variables(branch.condition)}
+            uses_terminal = uses_terminal or TERMINAL_MEMORY in names_read
             branches.append({
                 "index": k, "kernel": kernel, "actions": actions,
                 # at the initialization event only initial() (and sample instants at the
@@ -530,6 +532,8 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
         "when_slots": [mem(f"$when[{k}]") for k in range(branch_no)],
         "initial_slot": mem(INITIAL_MEMORY),
         "terminal_slot": mem(TERMINAL_MEMORY),
+        # the terminal event does something only for a when-clause on terminal()
+        "uses_terminal": uses_terminal,
         "pres": pres,
         "discrete": [{"var": names.var_ids[index[(n, 0)]],
                       "pre": mem(pre_memory(n)), "name": n} for n in discrete],

@@ -85,6 +85,8 @@ static int event_update(double t, double *x, const double *p, double *v, int ini
 {
     double dx[1];
     *flags = 0;
+    if (initial == MDLC_AT_TERMINAL)
+        return MDLC_OK; /* no when-clause on terminal() */
     if (initial)
         return evaluate(t, x, p, v, dx);
 #ifdef STATE_EVENT

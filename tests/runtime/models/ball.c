@@ -70,6 +70,8 @@ static int event_update(double t, double *x, const double *p, double *v, int ini
 {
     double dx[2];
     *flags = 0;
+    if (initial == MDLC_AT_TERMINAL)
+        return MDLC_OK; /* no when-clause on terminal() */
     v[7] = v[4];
     for (int it = 0; it < 100; it++) {
         evaluate(t, x, p, v, dx);

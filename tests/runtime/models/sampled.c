@@ -54,8 +54,9 @@ static int next_time_event(double t, const double *p, double *t_event)
 static int event_update(double t, double *x, const double *p, double *v, int initial, int *flags)
 {
     double dx[1], n = floor((t - p[0]) / p[1] + 0.5);
-    (void)initial;
     *flags = 0;
+    if (initial == MDLC_AT_TERMINAL)
+        return MDLC_OK; /* no when-clause on terminal() */
     v[4] = n >= 0 && fabs(t - (p[0] + n * p[1])) <= 1e-9 * fmax(1.0, fabs(t));
     v[6] = v[2];
     v[7] = v[3];

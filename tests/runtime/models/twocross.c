@@ -66,6 +66,8 @@ static int event_update(double t, double *x, const double *p, double *v, int ini
 {
     double dx[1];
     *flags = 0;
+    if (initial == MDLC_AT_TERMINAL)
+        return MDLC_OK; /* no when-clause on terminal() */
     if (!initial)
         v[3] += 1;
     v[6] = p[1] >= 0 && fabs(t - p[1]) <= 1e-9 * fmax(1.0, fabs(t));
