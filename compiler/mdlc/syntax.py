@@ -527,8 +527,9 @@ class _Else(NamedTuple):
 
 
 def _if_parts(c) -> tuple[tuple, tuple, Token]:
-    """(branches, else body, the closing token) of an if-equation or if-statement:
-    IF cond "then" body (elseif: _Pair)* (else: _Else)? "end" IF."""
+    """(branches, else body, the closing token) of an if- or when-equation or
+    statement: IF cond "then" body (elseif: _Pair)* (else: _Else)? "end" IF, and
+    WHEN cond "then" body (elsewhen: _Pair)* "end" WHEN (no else)."""
     branches = [(c[1], c[2])]
     else_body: tuple = ()
     end_tok = c[0]
@@ -1042,14 +1043,8 @@ class _ToAst(Transformer):
     def when_equation(self, c):
         """when_equation: WHEN expression "then" equation_list elsewhen_equation*
                           "end" WHEN comment?"""
-        branches = [(c[1], c[2])]
-        end_tok = c[0]
-        for x in c[3:]:
-            if isinstance(x, _Pair):
-                branches.append((x.cond, x.then))
-            elif isinstance(x, Token):
-                end_tok = x
-        return ast.WhenEquation(tuple(branches), self._sp(c[0], end_tok))
+        branches, _, end_tok = _if_parts(c)
+        return ast.WhenEquation(branches, self._sp(c[0], end_tok))
 
     def elsewhen_equation(self, c):
         """elsewhen_equation: "elsewhen" expression "then" equation_list"""
@@ -1135,14 +1130,8 @@ class _ToAst(Transformer):
     def when_statement(self, c):
         """when_statement: WHEN expression "then" statement_list elsewhen_statement*
                            "end" WHEN comment?"""
-        branches = [(c[1], c[2])]
-        end_tok = c[0]
-        for x in c[3:]:
-            if isinstance(x, _Pair):
-                branches.append((x.cond, x.then))
-            elif isinstance(x, Token):
-                end_tok = x
-        return ast.WhenStatement(tuple(branches), self._sp(c[0], end_tok))
+        branches, _, end_tok = _if_parts(c)
+        return ast.WhenStatement(branches, self._sp(c[0], end_tok))
 
     def elsewhen_statement(self, c):
         """elsewhen_statement: "elsewhen" expression "then" statement_list"""
