@@ -313,23 +313,28 @@ static int bdf_init(mdlc_solver *s)
     return MDLC_OK;
 }
 
+/* Row i of the predictor (k is a constant where FOR_EACH_ORDER expands it, so
+ * the loop unrolls after inlining) */
+static inline void predict_row(bdf_work *w, int i, const double *row, int k, double ginv)
+{
+    double pred = row[0], psi = 0.0;
+    for (int j = 1; j <= k; j++) {
+        pred += row[j];
+        psi += GAMMA[j] * row[j];
+    }
+    w->ypred[i] = pred;
+    w->psi[i] = psi * ginv;
+    w->d[i] = 0.0;
+}
+
 /* predictor p = sum_{j<=k} D_j, psi = sum_{j<=k} g_j D_j / g_k, d = 0 */
 static void predict(bdf_work *w)
 {
     int n = w->n, k = w->k;
     double ginv = 1.0 / GAMMA[k];
 #define PREDICT(K)                                                                                 \
-    for (int i = 0; i < n; i++) {                                                                  \
-        const double *row = w->D + (size_t)i * ND;                                                 \
-        double pred = row[0], psi = 0.0;                                                           \
-        for (int j = 1; j <= (K); j++) {                                                           \
-            pred += row[j];                                                                        \
-            psi += GAMMA[j] * row[j];                                                              \
-        }                                                                                          \
-        w->ypred[i] = pred;                                                                        \
-        w->psi[i] = psi * ginv;                                                                    \
-        w->d[i] = 0.0;                                                                             \
-    }
+    for (int i = 0; i < n; i++)                                                                    \
+        predict_row(w, i, w->D + (size_t)i * ND, (K), ginv);
     FOR_EACH_ORDER(PREDICT)
 #undef PREDICT
 }
@@ -356,14 +361,7 @@ static void accept_differences(bdf_work *w, double tol, double *sum_k, double *s
         sk += (row[K] * ew) * (row[K] * ew);                                                       \
         sk2 += (top * ew) * (top * ew);                                                            \
         w->ewt[i] = 1.0 / (tol * (fabs(row[0]) + w->scale[i]));                                    \
-        double pred = row[0], psi = 0.0;                                                           \
-        for (int j = 1; j <= (K); j++) {                                                           \
-            pred += row[j];                                                                        \
-            psi += GAMMA[j] * row[j];                                                              \
-        }                                                                                          \
-        w->ypred[i] = pred;                                                                        \
-        w->psi[i] = psi * ginv;                                                                    \
-        w->d[i] = 0.0;                                                                             \
+        predict_row(w, i, row, (K), ginv);                                                         \
     }
     FOR_EACH_ORDER(ACCEPT)
 #undef ACCEPT
