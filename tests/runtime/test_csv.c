@@ -45,6 +45,63 @@ static uint64_t next(void)
     return state;
 }
 
+/* whole rows through the writer (repeated values, negatives of earlier ones,
+ * zeros of both signs, NaNs): exactly the bytes of printf's rows */
+static void rows_with_repeats(void)
+{
+    enum { N = 300, ROWS = 40 };
+    static mdlc_var_info vars[N];
+    static char names[N][16];
+    for (int i = 0; i < N; i++) {
+        snprintf(names[i], sizeof names[i], "x%d", i);
+        vars[i].name = names[i];
+        vars[i].unit = "";
+        vars[i].description = "";
+    }
+    mdlc_model m;
+    memset(&m, 0, sizeof m);
+    m.n_vars = N;
+    m.vars = vars;
+    const char *path = "test_csv_rows.csv";
+    mdlc_csv csv;
+    CHECK(mdlc_csv_open(&csv, path, &m) == MDLC_OK);
+    static char want[ROWS][N * 32];
+    double v[N];
+    for (int r = 0; r < ROWS; r++) {
+        double t = 0.125 * r;
+        char *w = want[r];
+        w += sprintf(w, "%.15g", t);
+        for (int i = 0; i < N; i++) {
+            uint64_t k = next() % 8;
+            if (i > 0 && k < 3)
+                v[i] = v[next() % (uint64_t)i]; /* a repeat */
+            else if (i > 0 && k < 5)
+                v[i] = -v[next() % (uint64_t)i]; /* a negative */
+            else if (k == 5)
+                v[i] = (next() % 2) ? 0.0 : -0.0;
+            else if (k == 6 && r % 5 == 0)
+                v[i] = (next() % 2) ? NAN : -NAN;
+            else
+                v[i] = (double)(int64_t)(next() % 2001 - 1000) / 7.0 + t; /* shared across rows */
+            w += sprintf(w, ",%.15g", v[i]);
+        }
+        strcat(w, "\n");
+        CHECK(mdlc_csv_write_row(&csv, t, v) == MDLC_OK);
+    }
+    CHECK(mdlc_csv_close(&csv) == MDLC_OK);
+    FILE *f = fopen(path, "r");
+    CHECK(f != NULL);
+    static char line[N * 32];
+    CHECK(fgets(line, sizeof line, f) != NULL); /* the header */
+    for (int r = 0; r < ROWS; r++) {
+        CHECK(fgets(line, sizeof line, f) != NULL);
+        if (strcmp(line, want[r]) != 0 && mismatches++ < 10)
+            fprintf(stderr, "row %d differs:\n%s%s", r, want[r], line);
+    }
+    fclose(f);
+    remove(path);
+}
+
 int main(void)
 {
     mdlc_model m;
@@ -83,7 +140,8 @@ int main(void)
         same((double)(int64_t)(r % 2000001) / 1000 - 1000); /* short decimals */
         same(sin((double)i) * 1e-3);
     }
-    CHECK(mismatches == 0);
     CHECK(mdlc_csv_close(&csv) == MDLC_OK);
+    rows_with_repeats();
+    CHECK(mismatches == 0);
     return CHECK_DONE("test_csv");
 }

@@ -80,6 +80,7 @@ from ..ir.expr import (BinOp, Call, Compare, Expr, If, Logic, Neg, Not, Num, Tim
                        children, depends_on_time, variables, walk)
 from ..ir.source import MdlcError
 from ..structure.tearing import Tearing, tear
+from . import reroll
 
 CHUNK_BLOCKS = 100
 TEARING = True  # Newton blocks iterate on tearing variables only (structure/tearing.py)
@@ -150,7 +151,20 @@ class CallStep:
     arguments: Kernel  # (t, v reads, p reads) -> a
 
 
-Step = ExplicitStep | LoopStep | CallStep
+@dataclass(slots=True)
+class RepeatedStep:
+    """Explicit blocks of one shape (codegen/reroll.py) computed by one loop over
+    `rows`. The kernel is one row's computation: it reads Arg('tv' | 'tp', columns),
+    v and p at the slots in those columns of the row, and Arg('tc', k), the row's
+    k-th entry of `constants`; it writes Arg('tv', (0,)), the row's unknown."""
+
+    kernel: Kernel
+    blocks: list[tuple[int, Block, str]]  # (block number, block, 'explicit'), one per row
+    rows: list[tuple[int, ...]]  # the unknown's v slot, the v slots read, the p slots read
+    constants: list[tuple[float, ...]]  # the constants that differ between rows
+
+
+Step = ExplicitStep | LoopStep | CallStep | RepeatedStep
 
 
 @dataclass(slots=True)
@@ -168,6 +182,11 @@ class Plan:
     # zero crossings and assertions depend on (the model's `derivatives`); the
     # rest only outputs. None: all steps
     n_derivative_steps: int | None = None
+    # a rerolled model's Jacobian (instead of `jacobian`): the forward-mode
+    # derivatives of the derivative steps, (t, p, v, dv) -> dv, run once per
+    # color (columns of jac_pattern sharing no row: colors[c] lists them)
+    tangents: list[Step] | None = None
+    colors: list[list[int]] | None = None
 
 
 # ---------------------------------------------------------------- Expr -> SX
@@ -240,11 +259,12 @@ class SXConverter:
                 continue
             stack.pop()
             args = [self._resolve(k) if isinstance(k, Var) else memo[id(k)] for k in kids]
-            memo[id(node)] = self._node(node, args)
+            memo[id(node)] = self.node(node, args)
             self._alive.append(node)
         return memo[id(root)]
 
-    def _node(self, e: Expr, args: list[ca.SX]) -> ca.SX:
+    def node(self, e: Expr, args: list[ca.SX]) -> ca.SX:
+        """One operator node over its converted children."""
         if isinstance(e, BinOp):
             if e.op == "^":
                 # a constant exponent keeps the derivative free of log(a)
@@ -455,36 +475,108 @@ class _Planner:
         """Steps for (block number, block) pairs, appended to the steps planned so
         far (a chunk never spans two calls); returns all steps."""
         for number, block in blocks:
-            slots = [self.index.slot(u) for u in block.unknowns]
-            call = _opaque_call(block, self.model.functions)
-            if call is not None:
-                self._flush()
-                self.steps.append(self._call(number, block, call, slots[0]))
-                self.defined.update(slots)
-                continue
-            kind = _block_kind(block)
-            if kind != "loop":
-                if self._scope is not None and any(s in self._scope.v_reads for s in slots):
-                    # the chunk read this slot's old value (a guess, in initialization):
-                    # the new value must not be written in the same kernel
-                    self._flush()
-                if self._scope is None:
-                    self._scope = _Scope(self.index, self._check)
-                values = self._explicit_values(self._scope, block, slots, kind)
-                if values is not None:
-                    for s, sx in zip(slots, values):
-                        self._scope.v_bound[s] = sx
-                        self._chunk_outputs.append((sx, s))
-                    self._chunk.append((number, block, kind))
-                    self.defined.update(slots)
-                    if len(self._chunk) >= CHUNK_BLOCKS:
-                        self._flush()
-                    continue
-            self._flush()
-            self.steps.append(self._loop(number, block, slots))
-            self.defined.update(slots)
+            self._add(number, block)
         self._flush()
         return self.steps
+
+    def run_rerolled(self, blocks: list[tuple[int, Block]]) -> list[Step]:
+        """Like run_numbered, with blocks of one shape computed by loops
+        (codegen/reroll.py): the blocks are reordered by level."""
+        index = self.index
+        is_param = index.param.__contains__
+
+        def slot_of(var: Var) -> int | None:
+            return index.var.get((var.name, var.der))
+
+        def shape_of(block: Block) -> reroll.Shape | None:
+            if block.solution is None or len(block.unknowns) != 1 or \
+                    _opaque_call(block, self.model.functions) is not None:
+                return None
+            return reroll.shape(block.solution, is_param)
+
+        for item in reroll.schedule(blocks, slot_of, _block_reads, shape_of):
+            if isinstance(item, reroll.Group):
+                self._flush()
+                self.steps.append(self._repeated(item))
+                continue
+            self._add(*item)
+        self._flush()
+        return self.steps
+
+    def _add(self, number: int, block: Block) -> None:
+        slots = [self.index.slot(u) for u in block.unknowns]
+        call = _opaque_call(block, self.model.functions)
+        if call is not None:
+            self._flush()
+            self.steps.append(self._call(number, block, call, slots[0]))
+            self.defined.update(slots)
+            return
+        kind = _block_kind(block)
+        if kind != "loop":
+            if self._scope is not None and any(s in self._scope.v_reads for s in slots):
+                # the chunk read this slot's old value (a guess, in initialization):
+                # the new value must not be written in the same kernel
+                self._flush()
+            if self._scope is None:
+                self._scope = _Scope(self.index, self._check)
+            values = self._explicit_values(self._scope, block, slots, kind)
+            if values is not None:
+                for s, sx in zip(slots, values):
+                    self._scope.v_bound[s] = sx
+                    self._chunk_outputs.append((sx, s))
+                self._chunk.append((number, block, kind))
+                self.defined.update(slots)
+                if len(self._chunk) >= CHUNK_BLOCKS:
+                    self._flush()
+                return
+        self._flush()
+        self.steps.append(self._loop(number, block, slots))
+        self.defined.update(slots)
+
+    def _repeated(self, group: reroll.Group) -> RepeatedStep:
+        """One loop for a group: the template from the first block, a row per block."""
+        index = self.index
+        first = group.shape
+        rows: list[tuple[int, ...]] = []
+        for (_, block), s in zip(group.blocks, group.shapes):
+            reads = [index.slot(var) for var in s.reads]
+            for slot, var in zip(reads, s.reads):
+                self._check(slot, var)
+            rows.append((index.slot(block.unknowns[0]), *reads, *(index.param[n] for n in s.params)))
+        consts = [s.constants for s in group.shapes]
+        # a constant equal in every row stays a literal (casadi folds it)
+        varying = [k for k in range(len(first.constants))
+                   if any(repr(c[k]) != repr(consts[0][k]) for c in consts)]
+        column = {k: j for j, k in enumerate(varying)}
+        nv, np_ = len(first.reads), len(first.params)
+        t = ca.SX.sym("t")
+        v_sym, p_sym, c_sym = ca.SX.sym("v", nv), ca.SX.sym("p", np_), ca.SX.sym("c", len(varying))
+
+        def leaf(kind: str, k: int) -> ca.SX:
+            if kind == "v":
+                return v_sym[k]
+            if kind == "p":
+                return p_sym[k]
+            return c_sym[column[k]] if k in column else ca.SX(consts[0][k])
+
+        converter = SXConverter(lambda var: ca.SX(0.0), t)
+        solution = group.blocks[0][1].solution
+        assert solution is not None
+        sx = reroll.template(solution, is_param=index.param.__contains__, leaf=leaf,
+                             node=converter.node, literal=ca.SX)
+        ins: list[tuple[ca.SX, Arg]] = [(t, Arg("t"))]
+        if nv:
+            ins.append((v_sym, Arg("tv", tuple(range(1, 1 + nv)))))
+        if np_:
+            ins.append((p_sym, Arg("tp", tuple(range(1 + nv, 1 + nv + np_)))))
+        if varying:
+            ins.append((c_sym, Arg("tc", tuple(range(len(varying))))))
+        name = f"{self.prefix}_loop{len(self.steps)}"
+        f = ca.Function(name, [a for a, _ in ins], [_dense(sx)])
+        self.defined.update(row[0] for row in rows)
+        return RepeatedStep(Kernel(f, [a for _, a in ins], [Arg("tv", (0,))]),
+                            [(number, block, "explicit") for number, block in group.blocks],
+                            rows, [tuple(c[k] for k in varying) for c in consts])
 
     def _call(self, number: int, block: Block, call: Call, slot: int) -> CallStep:
         scope = _Scope(self.index, self._check)
@@ -666,6 +758,10 @@ def _jacobian_kernel(model: CausalModel, index: _Index, ode_steps: list[Step]
     values.update(v_syms)
     p_syms: dict[int, ca.SX] = {}
     for step in ode_steps:
+        if isinstance(step, RepeatedStep):
+            if not _compose_rows(step, t, values, p_syms):
+                return None, "the derivatives read variables no block computes", None
+            continue
         assert isinstance(step, ExplicitStep)
         kernel = step.kernel
         args = []
@@ -704,6 +800,99 @@ def _jacobian_kernel(model: CausalModel, index: _Index, ode_steps: list[Step]
     if f.n_instructions() > JACOBIAN_MAX_INSTRUCTIONS:
         return None, f"its algorithm exceeds {JACOBIAN_MAX_INSTRUCTIONS} instructions", pattern
     return Kernel(f, [a for _, a in ins], [Arg("J", tuple(range(sp.nnz())))]), "", pattern
+
+
+def _tangent_jacobian(model: CausalModel, index: _Index, steps: list[Step]
+                      ) -> tuple[list[Step] | None, list[list[int]] | None, str,
+                                 tuple[list[int], list[int]] | None]:
+    """The Jacobian of a rerolled model as forward-mode derivatives: (tangent
+    steps, colors, note, pattern). Composing the whole ODE into one expression
+    (`_jacobian_kernel`) would undo the rerolling: its C grows with the model.
+    Here every derivative step gets its derivative in the same form (a chunk
+    stays a chunk, a loop a loop), and model.c sweeps them once per color with
+    the seeds dv[x_j] = 1 for the columns j of the color; the values are exact,
+    like the composed kernel's."""
+    pattern = structural_pattern(model, index)
+    if any(isinstance(step, (LoopStep, CallStep)) for step in steps):
+        why = "an ODE block calls an opaque function" if any(
+            isinstance(step, CallStep) for step in steps) else \
+            "an ODE block is solved by Newton iteration"
+        return None, None, why, pattern
+    if pattern is None:
+        return None, None, "d(dx)/dx is zero", None
+    tangents = [t for step in steps if (t := _tangent(step)) is not None]
+    return tangents, _colors(*pattern, len(model.states)), "", pattern
+
+
+def _tangent(step: Step) -> Step | None:
+    """d(outputs) = sum over the v inputs of d(outputs)/d(input) * d(input); None
+    when the step reads no variable (its outputs' derivatives stay 0)."""
+    kernel = step.kernel  # type: ignore[union-attr]
+    syms = [ca.SX.sym(f"i{k}", max(len(arg.index), 1)) for k, arg in enumerate(kernel.inputs)]
+    outs = kernel.function.call(syms)
+    varying = [(k, arg) for k, arg in enumerate(kernel.inputs) if arg.array in ("v", "tv")]
+    if not varying:
+        return None
+    seeds = [ca.SX.sym(f"d{k}", len(arg.index)) for k, arg in varying]
+    d_outs = []
+    for out in outs:
+        d = ca.SX.zeros(out.shape)
+        for (k, _), seed in zip(varying, seeds):
+            d = d + ca.jtimes(out, syms[k], seed)
+        d_outs.append(_dense(d))
+    name = kernel.function.name() + "_tangent"
+    f = ca.Function(name, syms + seeds, d_outs)
+    ins = list(kernel.inputs) + [Arg("d" + arg.array, arg.index) for _, arg in varying]
+    outs_args = [Arg("d" + arg.array, arg.index) for arg in kernel.outputs]
+    tangent = Kernel(f, ins, outs_args)
+    if isinstance(step, RepeatedStep):
+        return RepeatedStep(tangent, step.blocks, step.rows, step.constants)
+    assert isinstance(step, ExplicitStep)
+    return ExplicitStep(tangent, step.blocks)
+
+
+def _colors(colptr: list[int], rowind: list[int], n: int) -> list[list[int]]:
+    """Columns grouped so that no two in a group share a row (greedy, in column order)."""
+    columns_of_row: dict[int, list[int]] = {}
+    for j in range(n):
+        for k in range(colptr[j], colptr[j + 1]):
+            columns_of_row.setdefault(rowind[k], []).append(j)
+    color = [-1] * n
+    groups: list[list[int]] = []
+    for j in range(n):
+        taken = {color[i] for k in range(colptr[j], colptr[j + 1])
+                 for i in columns_of_row[rowind[k]] if color[i] >= 0}
+        c = next(c for c in range(len(groups) + 1) if c not in taken)
+        if c == len(groups):
+            groups.append([])
+        groups[c].append(j)
+        color[j] = c
+    return groups
+
+
+def _compose_rows(step: RepeatedStep, t: ca.SX, values: dict[int, ca.SX],
+                  p_syms: dict[int, ca.SX]) -> bool:
+    """values[unknown] for every row of a loop, from the template called on the
+    row's inputs (False when a row reads a value nothing has computed)."""
+    f = step.kernel.function
+    for row, consts in zip(step.rows, step.constants):
+        args = []
+        for arg in step.kernel.inputs:
+            if arg.array == "t":
+                args.append(t)
+            elif arg.array == "tv":
+                if any(row[c] not in values for c in arg.index):
+                    return False
+                args.append(ca.vertcat(*(values[row[c]] for c in arg.index)))
+            elif arg.array == "tp":
+                for c in arg.index:
+                    if row[c] not in p_syms:
+                        p_syms[row[c]] = ca.SX.sym(f"p{row[c]}")
+                args.append(ca.vertcat(*(p_syms[row[c]] for c in arg.index)))
+            else:
+                args.append(ca.DM(list(consts)))
+        values[row[0]] = f.call(args)[0][0]
+    return True
 
 
 def structural_pattern(model: CausalModel, index: _Index) -> tuple[list[int], list[int]] | None:
@@ -804,10 +993,15 @@ def plan(model: CausalModel) -> Plan:
     needed = derivative_blocks(model, index)
     numbered = list(enumerate(model.blocks, 1))
     planner = _Planner(model, index, "ode", strict=True)
-    planner.run_numbered([nb for nb in numbered if nb[0] - 1 in needed])
+    planner.run_rerolled([nb for nb in numbered if nb[0] - 1 in needed])
     n_derivative_steps = len(planner.steps)
-    ode_steps = planner.run_numbered([nb for nb in numbered if nb[0] - 1 not in needed])
-    jacobian, note, pattern = _jacobian_kernel(model, index, ode_steps[:n_derivative_steps])
+    ode_steps = planner.run_rerolled([nb for nb in numbered if nb[0] - 1 not in needed])
+    derivative_steps = ode_steps[:n_derivative_steps]
+    if any(isinstance(step, RepeatedStep) for step in derivative_steps):
+        tangents, colors, note, pattern = _tangent_jacobian(model, index, derivative_steps)
+        return Plan(bind, start, init_steps, ode_steps, None, note, computed, pattern,
+                    n_derivative_steps, tangents, colors)
+    jacobian, note, pattern = _jacobian_kernel(model, index, derivative_steps)
     return Plan(bind, start, init_steps, ode_steps, jacobian, note, computed, pattern,
                 n_derivative_steps)
 

@@ -44,12 +44,19 @@ _LOOP_PARAMS = [("double t", "t"), ("const double *p", "p"), ("const double *v",
 _BIND_PARAMS = [("double *p", "p")]
 _CALL_PARAMS = [("double t", "t"), ("const double *p", "p"), ("const double *v", "v"),
                 ("double *a", "a")]
+_TANGENT_PARAMS = [("double t", "t"), ("const double *p", "p"), ("const double *v", "v"),
+                   ("double *dv", "dv")]
 _JAC_PARAMS = [("double t", "t"), ("const double *p", "p"), ("const double *v", "v"),
                ("const double *x", "x"), ("double *J", "J")]
 # event kernels: (t, p, v) -> one output array named after the kind
 _EVENT_PARAMS = [("double t", "t"), ("const double *p", "p"), ("const double *v", "v")]
 EVENT_MAX_ITERATIONS = 100  # passes of the event iteration before it is reported as a loop
 INIT_RELATION_ROUNDS = 10  # initialization reruns until the relations settle
+
+
+# a loop's row: ix = its v/p slots, cx = its constants
+_TABLE_REFS = {"tv": "v[ix[{}]]", "tp": "p[ix[{}]]", "tc": "cx[{}]", "dtv": "dv[ix[{}]]"}
+ROWS_SHOWN = 3  # blocks of a loop named in its comment
 
 
 @dataclass(slots=True)
@@ -61,8 +68,12 @@ class _Names:
         if arg.array == "t":
             return "t"
         k = arg.index[nz]
+        if arg.array in _TABLE_REFS:  # one row of a loop's table (RepeatedStep)
+            return _TABLE_REFS[arg.array].format(k)
         if arg.array == "v":
             return f"v[{self.var_ids[k]}]"
+        if arg.array == "dv":  # a tangent (forward-mode Jacobian)
+            return f"dv[{self.var_ids[k]}]"
         if arg.array == "p":
             return f"p[{self.param_ids[k]}]"
         return f"{arg.array}[{k}]"
@@ -136,6 +147,63 @@ def _kernel_record(kernel: cb.Kernel, name: str, params: list[tuple[str, str]],
             "comments": comments, "body": body}
 
 
+def _repeated_record(step: cb.RepeatedStep, total: int, init: bool, names: _Names,
+                     params: list[tuple[str, str]] = _CHUNK_PARAMS,
+                     table: str | None = None) -> dict[str, Any]:
+    """A loop over the rows of a table: the row's slots in ix, its constants in cx.
+    `table`: the name of a loop printed before whose tables this one reads."""
+    name = step.kernel.function.name()
+    n, width = len(step.rows), len(step.rows[0])
+    owner = table or name
+    _, body = print_kernel(step.kernel.function, name, params,
+                           input_ref=lambda i, nz: names.ref(step.kernel.inputs[i], nz),
+                           output_ref=lambda i, nz: names.ref(step.kernel.outputs[i], nz))
+    tables = [f"static const int {name}_ix[{n * width}] = {{"]
+    tables += [f"    {', '.join(map(str, row))}," for row in step.rows]
+    tables.append("};")
+    lines = ["int j;", f"for (j = 0; j < {n}; j++) {{",
+             f"    const int *ix = {owner}_ix + {width} * j;"]
+    n_const = len(step.constants[0])
+    if n_const:
+        tables.append(f"static const double {name}_cx[{n * n_const}] = {{")
+        tables += [f"    {', '.join(map(c_double, row))}," for row in step.constants]
+        tables.append("};")
+        lines.append(f"    const double *cx = {owner}_cx + {n_const} * j;")
+    if table is not None:
+        tables = []
+    comments = [f"{n} blocks of one shape, one per row of {owner}_ix (the unknown's v slot, "
+                "the v slots read, the p slots read)" + (f" and {owner}_cx (constants)"
+                                                           if n_const else "") + "; the first:"]
+    for number, block, kind in step.blocks[:ROWS_SHOWN]:
+        comments += _block_comments(number, total, block, kind, init)
+    if n > ROWS_SHOWN:
+        comments.append(f"... ({n - ROWS_SHOWN} more)")
+    indent = "    "
+    text = "".join(f"{indent}{line}\n" for line in lines) + \
+        "".join(f"{indent}{line}\n" for line in body.splitlines()) + f"{indent}}}\n"
+    return {"helpers": "\n".join(tables) + "\n\n" if tables else "",
+            "signature": kernel_signature(name, params),
+            "comments": comments, "body": text}
+
+
+def _tangent_calls(steps: list[cb.Step], total: int, names: _Names,
+                   kernels: list[dict[str, Any]]) -> list[str]:
+    """The forward-mode derivative kernels of a rerolled model (cb.Plan.tangents)."""
+    calls = []
+    for step in steps:
+        name = step.kernel.function.name()  # type: ignore[union-attr]
+        if isinstance(step, cb.RepeatedStep):
+            loop = name.removesuffix("_tangent")
+            record = _repeated_record(step, total, False, names, _TANGENT_PARAMS, table=loop)
+            record["comments"] = [f"the derivative of {loop}, over its table"]
+            kernels.append(record)
+        else:
+            kernels.append(_kernel_record(step.kernel, name, _TANGENT_PARAMS, names,  # type: ignore[union-attr]
+                                          ["the derivative of " + name.removesuffix("_tangent")]))
+        calls.append(f"{name}(t, p, v, dv);")
+    return calls
+
+
 def _call_step(step: cb.CallStep, total: int, init: bool, names: _Names,
                kernels: list[dict[str, Any]], c_names: dict[str, str]) -> dict[str, Any]:
     """An opaque function call: its arguments by a kernel into a[], then the C call."""
@@ -164,6 +232,13 @@ def _steps(steps: list[cb.Step], total: int, init: bool, names: _Names,
     for step in steps:
         if isinstance(step, cb.CallStep):
             calls.append(_call_step(step, total, init, names, kernels, c_names or {}))
+            continue
+        if isinstance(step, cb.RepeatedStep):
+            kernels.append(_repeated_record(step, total, init, names))
+            name = step.kernel.function.name()
+            calls.append({"comments": [f"{len(step.rows)} blocks of one shape, "
+                                       f"first block {step.blocks[0][0]} of {total}"],
+                          "lines": [f"{name}(t, p, v);"]})
             continue
         if isinstance(step, cb.ExplicitStep):
             name = step.kernel.function.name()
@@ -327,10 +402,15 @@ def context(model: CausalModel) -> dict[str, Any]:
     if the_plan.jacobian is not None:
         kernels.append(_kernel_record(the_plan.jacobian, "jacobian_kernel", _JAC_PARAMS, names,
                                       ["d(dx)/dx: the nonzeros, in the order of jac_rowind"]))
+    tangent_calls = None
+    if the_plan.tangents is not None:
+        tangent_calls = _tangent_calls(the_plan.tangents, len(model.blocks), names, kernels)
+    pattern = the_plan.jac_pattern
+    has_jacobian = (the_plan.jacobian is not None or tangent_calls is not None) \
+        and pattern is not None
     events = _events(model, names, index, kernels)
     n_states = len(model.states)
-    pattern = the_plan.jac_pattern
-    dense_jacobian = the_plan.jacobian is not None and n_states <= cb.JACOBIAN_MAX_STATES
+    dense_jacobian = has_jacobian and n_states <= cb.JACOBIAN_MAX_STATES
 
     exp = model.experiment
     interval = exp.interval if exp.interval is not None else (exp.stop_time - exp.start_time) / 500
@@ -345,7 +425,9 @@ def context(model: CausalModel) -> dict[str, Any]:
         f"{len(model.blocks)} blocks ({n_loops} solved by Newton iteration), "
         f"{len(model.initial_blocks)} initial blocks",
         "state Jacobian: " + (
-            f"analytic, {len(pattern[1])} nonzeros" if the_plan.jacobian is not None and pattern
+            f"analytic, {len(pattern[1])} nonzeros" + (
+                f" (forward mode, {len(the_plan.colors or [])} sweeps)" if tangent_calls is not None
+                else "") if has_jacobian and pattern
             else f"none ({the_plan.jacobian_note})" + (
                 f"; sparsity pattern: {len(pattern[1])} nonzeros" if pattern else "")),
     ]
@@ -395,7 +477,10 @@ def context(model: CausalModel) -> dict[str, Any]:
         "derivative_calls": ode_calls[:n_der],
         "output_calls": ode_calls[n_der:],
         "has_jacobian": dense_jacobian,
-        "has_sparse_jacobian": the_plan.jacobian is not None and pattern is not None,
+        "has_sparse_jacobian": has_jacobian,
+        "tangent_calls": tangent_calls,
+        "jac_colors": [_number_rows(c) for c in the_plan.colors or []],
+        "jac_color_sizes": [len(c) for c in the_plan.colors or []],
         "jac_nnz": len(pattern[1]) if pattern else 0,
         "jac_colptr": _number_rows(pattern[0]) if pattern else [],
         "jac_rowind": _number_rows(pattern[1]) if pattern else [],
@@ -410,6 +495,8 @@ def _info(model: CausalModel, vars_: list[dict[str, str]], params: list[dict[str
           state_slots: list[int], der_slots: list[int], the_plan: cb.Plan,
           events: dict[str, Any] | None = None) -> dict[str, Any]:
     """model_info.json: the tables of model.c for tools (names keep their dots)."""
+    analytic = (the_plan.jacobian is not None or the_plan.tangents is not None) \
+        and the_plan.jac_pattern is not None
     def number(x: float) -> float | None:
         return x if x == x and abs(x) != float("inf") else None
 
@@ -423,8 +510,8 @@ def _info(model: CausalModel, vars_: list[dict[str, str]], params: list[dict[str
                     "kind": r["kind"], "binding": r["binding"]} for k, r in enumerate(params)],
         "states": [{"name": var_name(s.var), "var_index": vs, "der_var_index": vd}
                    for s, vs, vd in zip(model.states, state_slots, der_slots)],
-        "jacobian": the_plan.jacobian is not None and len(model.states) <= cb.JACOBIAN_MAX_STATES,
-        "jacobian_sparse": the_plan.jacobian is not None and the_plan.jac_pattern is not None,
+        "jacobian": analytic and len(model.states) <= cb.JACOBIAN_MAX_STATES,
+        "jacobian_sparse": analytic,
         "jacobian_nonzeros": len(the_plan.jac_pattern[1]) if the_plan.jac_pattern else None,
         # event memory follows the variables in v (n_work = n_vars + len(memory))
         "n_work": len(model.outputs) + len(model.memory),

@@ -1,0 +1,197 @@
+"""codegen/reroll.py: blocks of one shape computed by one loop, and the
+forward-mode state Jacobian of a rerolled model.
+
+Truths: the analytic derivatives and Jacobian of a chain of nonlinear cells
+(der(x_k) = -a_k x_k^3 + sin(u_k), u_k = x_{k-1}^2), and the same model built
+without rerolling (straight-line kernels, the composed Jacobian), whose C is
+independent of the loops: both must give the same numbers. A simulation of
+the RC ladder (bench/RCCircuit.mdl) through the runtime's implicit solver
+(which uses the Jacobian) agrees with the straight-line build.
+"""
+from __future__ import annotations
+
+import math
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mdlc.build import build_executable
+from mdlc.codegen import casadi_backend as cb
+from mdlc.codegen import generate, reroll
+from mdlc.ir.expr import BinOp, Call, Num, Var
+from mdlc.resultfile import read_csv
+
+from helpers import compiled
+from test_codegen import Run, TEST_MAIN
+
+ROOT = Path(__file__).resolve().parents[2]
+INCLUDE = ROOT / "runtime" / "include"
+GCC = shutil.which("gcc")
+CFLAGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
+
+N = 12
+CHAIN = f"""
+model Cell
+  parameter Real a = 1;
+  input Real u;
+  Real x(start = 1, fixed = true);
+  Real y;
+equation
+  der(x) = -a * x^3 + sin(u);
+  y = x^2;
+end Cell;
+
+model Chain
+  parameter Integer N = {N};
+  Cell c[N](a = {{k for k in 1:N}}, x(start = {{0.1 * k for k in 1:N}}));
+equation
+  c[1].u = 0.5 * time;
+  for k in 2:N loop
+    c[k].u = c[k - 1].y;
+  end for;
+  annotation(experiment(StopTime = 1));
+end Chain;
+"""
+
+
+# ---------------------------------------------------------------- shapes
+
+def is_param(name: str) -> bool:
+    return name.startswith("p")
+
+
+def test_copies_of_one_equation_share_a_shape():
+    a = reroll.shape(BinOp("-", Var("x1"), BinOp("*", Var("p1"), Var("x2"))), is_param)
+    b = reroll.shape(BinOp("-", Var("x7"), BinOp("*", Var("p3"), Var("x9"))), is_param)
+    assert a is not None and b is not None and a.key == b.key
+    assert b.reads == (Var("x7"), Var("x9")) and b.params == ("p3",)
+
+
+def test_a_variable_read_twice_is_one_leaf():
+    twice = reroll.shape(BinOp("*", Var("x1"), Var("x1")), is_param)
+    two = reroll.shape(BinOp("*", Var("x1"), Var("x2")), is_param)
+    assert twice is not None and two is not None
+    assert twice.key != two.key and twice.reads == (Var("x1"),)
+
+
+def test_constants_are_leaves_but_exponents_are_not():
+    a = reroll.shape(BinOp("*", Num(2.0), Var("x1")), is_param)
+    b = reroll.shape(BinOp("*", Num(3.0), Var("x2")), is_param)
+    assert a is not None and b is not None and a.key == b.key and b.constants == (3.0,)
+    sq = reroll.shape(BinOp("^", Var("x1"), Num(2.0)), is_param)
+    cube = reroll.shape(BinOp("^", Var("x1"), Num(3.0)), is_param)
+    assert sq is not None and cube is not None and sq.key != cube.key
+
+
+def test_other_operators_give_other_shapes():
+    a = reroll.shape(Call("sin", (Var("x1"),)), is_param)
+    b = reroll.shape(Call("cos", (Var("x1"),)), is_param)
+    assert a is not None and b is not None and a.key != b.key
+
+
+def test_a_long_expression_is_not_rerolled():
+    e = Var("x0")
+    for k in range(1, reroll.MAX_TOKENS):
+        e = BinOp("+", e, Var(f"x{k}"))
+    assert reroll.shape(e, is_param) is None
+
+
+# ---------------------------------------------------------------- the chain
+
+def chain_truth(x: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
+    a = np.arange(1, N + 1, dtype=float)
+    u = np.concatenate(([0.5 * t], x[:-1] ** 2))
+    dx = -a * x ** 3 + np.sin(u)
+    J = np.diag(-3 * a * x ** 2)
+    for k in range(1, N):
+        J[k, k - 1] = math.cos(u[k]) * 2 * x[k - 1]
+    return dx, J
+
+
+def build_chain(tmp_path: Path) -> tuple[Run, str]:
+    c = compiled(CHAIN, "Chain", until="codegen")
+    files = generate(c.causal)
+    for name, text in files.items():
+        (tmp_path / name).write_text(text, encoding="utf-8")
+    (tmp_path / "main.c").write_text(TEST_MAIN)
+    subprocess.run([GCC, *CFLAGS, "-O1", "-c", "model.c", "-I", str(INCLUDE), "-o", "model.o"],
+                   cwd=tmp_path, check=True, capture_output=True, text=True)
+    subprocess.run([GCC, "-std=c99", "-O1", "-g", "-fsanitize=address,undefined",
+                    "-fno-sanitize-recover=all", "model.c", "main.c", "-I", str(INCLUDE),
+                    "-lm", "-o", "sim"], cwd=tmp_path, check=True, capture_output=True, text=True)
+    x = [0.3 + 0.05 * k for k in range(N)]
+    out = subprocess.run([str(tmp_path / "sim"), "eval", "0.7", *map(repr, x)], check=True,
+                         capture_output=True, text=True, timeout=60)
+    return Run(out.stdout), files["model.c"]
+
+
+@pytest.mark.skipif(GCC is None, reason="gcc not found")
+def test_the_rerolled_chain_has_loops_and_exact_derivatives(tmp_path):
+    run, text = build_chain(tmp_path)
+    assert "for (j = 0; j < 12; j++)" in text and "ode_loop" in text
+    assert "forward mode" in text and "jacobian_kernel(" not in text
+    x = np.array([0.3 + 0.05 * k for k in range(N)])
+    dx, J = chain_truth(x, 0.7)
+    assert run.status["eval"] == [0] and run.status["jac"] == [0]
+    assert np.allclose(run.values["dx"][0], dx, rtol=1e-13, atol=1e-15)
+    assert np.allclose(np.array(run.values["J"][0]).reshape(N, N), J, rtol=1e-13, atol=1e-15)
+
+
+@pytest.mark.skipif(GCC is None, reason="gcc not found")
+def test_the_straight_line_build_gives_the_same_numbers(tmp_path, monkeypatch):
+    (tmp_path / "looped").mkdir()
+    (tmp_path / "straight").mkdir()
+    looped, _ = build_chain(tmp_path / "looped")
+    monkeypatch.setattr(reroll, "MIN_REPEAT", 10**9)
+    straight, text = build_chain(tmp_path / "straight")
+    assert "ode_loop" not in text and "jacobian_kernel(" in text
+    for key in ("v", "dx", "J"):
+        assert np.allclose(looped.values[key][0], straight.values[key][0],
+                           rtol=1e-14, atol=1e-16), key
+
+
+def test_a_chain_of_dependent_blocks_stays_straight_line():
+    # each speed reads the previous one: one block per level, nothing to group
+    text = """
+model Drive
+  parameter Integer N = 20;
+  Real w[N];
+  Real x(start = 1, fixed = true);
+equation
+  der(x) = -x;
+  w[1] = x;
+  for k in 2:N loop
+    w[k] = 0.5 * w[k - 1];
+  end for;
+end Drive;
+"""
+    c = compiled(text, "Drive", until="codegen")
+    the_plan = cb.plan(c.causal)
+    assert not any(isinstance(s, cb.RepeatedStep) for s in the_plan.ode_steps)
+
+
+# ---------------------------------------------------------------- a simulation
+
+@pytest.mark.skipif(GCC is None, reason="gcc not found")
+@pytest.mark.parametrize("solver", ["bdf", "dopri5"])
+def test_the_rc_ladder_simulates_like_the_straight_line_build(tmp_path, monkeypatch, solver):
+    text = (ROOT / "bench" / "RCCircuit.mdl").read_text().replace("N = 10 ", "N = 30 ")
+    results = []
+    for label, min_repeat in (("looped", reroll.MIN_REPEAT), ("straight", 10**9)):
+        monkeypatch.setattr(reroll, "MIN_REPEAT", min_repeat)
+        c = compiled(text, "RCCircuit", until="codegen")
+        assert ("ode_loop" in c.sources["model.c"]) == (label == "looped")
+        exe = build_executable(c.sources, tmp_path / label, cache=False)
+        csv = tmp_path / f"{label}.csv"
+        subprocess.run([str(exe), "--quiet", "--solver", solver, "--stop-time", "0.3",
+                        "--output", str(csv)], check=True, capture_output=True, text=True)
+        results.append(read_csv(csv))
+    looped, straight = results
+    assert looped.names == straight.names
+    assert np.array_equal(looped.time, straight.time)
+    for name in looped.names:
+        assert np.allclose(looped.columns[name], straight.columns[name],
+                           rtol=1e-9, atol=1e-12), name
