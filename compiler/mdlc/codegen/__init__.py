@@ -10,6 +10,8 @@ Modules:
     casadi_backend  blocks -> casadi SX Functions ("kernels"): explicit chunks,
                     symbolic small linear blocks, Newton residual + Jacobian,
                     parameter bindings, start values, the state Jacobian
+    reroll          blocks of one shape (component arrays) -> one loop over a
+                    table of slots and constants, instead of straight-line C
     cprinter        a casadi Function's algorithm -> C statements
     cnames          c_string / c_comment / c_identifier: the only ways model
                     text reaches C
@@ -21,7 +23,10 @@ at most 4 unknowns are solved symbolically, every other non-explicit block by
 mdlc_newton_solve (tolerance 1e-10, 50 iterations) on its tearing variables
 (structure/tearing.py); the analytic state Jacobian exists when no ODE block
 needs Newton: `jacobian_sparse` (CSC nonzeros) up to 20 000 states, the dense
-`jacobian` up to 500 states. The sparsity pattern (`jac_colptr`/`jac_rowind`)
+`jacobian` up to 500 states. A rerolled model (one with loops) gets the
+Jacobian by forward mode instead: the derivative of every derivative step in
+the same form (chunks stay chunks, loops loops), swept once per group of
+columns that share no row (`jacobian_values`), so its C does not grow with N. The sparsity pattern (`jac_colptr`/`jac_rowind`)
 is always filled, structurally when there is a Newton block, and
 `state_nominal` holds the states' `nominal` values.
 

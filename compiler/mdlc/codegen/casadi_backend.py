@@ -35,6 +35,12 @@ How blocks become kernels (`plan`):
   variables, the other unknowns are substituted from the equations solved
   for them, and an update kernel writes them into v after convergence.
 
+Rerolling (codegen/reroll.py): in the ODE and the start values, explicit
+blocks of one level and one shape, at least reroll.MIN_REPEAT of them, become
+a `RepeatedStep`: one template kernel over the leaves of the shape, and a row
+of v slots, p slots and constants per block; model.c loops over the rows.
+The other blocks are planned as above, in level order.
+
 Derivatives only (`plan`, `derivative_blocks`): the ODE steps are the blocks
 the state derivatives (and the zero-crossing functions and assertions, which
 the event search checks at every accepted step) depend on, in BLT order, then
@@ -42,8 +48,10 @@ the output-only blocks;
 `Plan.n_derivative_steps` says where the first group ends (the model's
 `derivatives` callback runs it alone). Chunks never span the two groups.
 
-The state Jacobian d(dx)/dx is built when every derivative block is explicit
-or symbolic: it is the casadi `jacobian` of the whole ODE, composed from the
+The state Jacobian d(dx)/dx of a rerolled model is by forward mode
+(`_tangent_jacobian`: tangent kernels (t, p, v, dv) -> dv of every derivative
+step, swept once per color of the structural pattern). Otherwise it is built
+when every derivative block is explicit or symbolic: it is the casadi `jacobian` of the whole ODE, composed from the
 states through every chunk kernel, as one kernel writing its nonzeros in
 compressed-sparse-column order (`Plan.jac_pattern`). model.c offers it as
 `jacobian_sparse` up to `SPARSE_JACOBIAN_MAX_STATES` states and, up to
@@ -75,6 +83,7 @@ from typing import Callable
 import casadi as ca
 
 from ..ir.causal import Block, CausalModel
+from ..ir.equations import Equation
 from ..ir.events import EventInfo, Sample
 from ..ir.expr import (BinOp, Call, Compare, Expr, If, Logic, Neg, Not, Num, Time, Var,
                        children, depends_on_time, variables, walk)
@@ -170,7 +179,7 @@ Step = ExplicitStep | LoopStep | CallStep | RepeatedStep
 @dataclass(slots=True)
 class Plan:
     bind: list[Kernel]  # computed parameters, in pieces of at most IO_CHUNK outputs
-    start: list[Kernel]  # start values (states) and guesses (others) into v, likewise
+    start: list[Step]  # start values (states) and guesses (others) into v
     init_steps: list[Step]
     ode_steps: list[Step]
     jacobian: Kernel | None  # the nonzeros of d(dx)/dx in jac_pattern order
@@ -711,25 +720,31 @@ def _bind_kernel(model: CausalModel, index: _Index, kinds: list[str]) -> tuple[l
     return kernels, computed
 
 
-def _start_kernel(model: CausalModel, index: _Index) -> list[Kernel]:
-    """Start values of the states; start values of other variables as Newton guesses."""
-    scope = _Scope(index, _parameters_only)
-    outputs: list[tuple[ca.SX, Arg]] = []
+def _start_steps(model: CausalModel, index: _Index) -> list[Step]:
+    """Start values of the states; start values of other variables as Newton
+    guesses: each a block `x = start` (kind 'start'), planned like the ODE's
+    explicit blocks, so the start values of component arrays become loops."""
+    blocks: list[tuple[int, Block]] = []
     state_names = set()
-    for state, slot in zip(model.states, index.state_slots):
-        outputs.append((_dense(scope.convert(state.start)), Arg("v", (slot,))))
+    for state in model.states:
+        for var in variables(state.start):
+            if var.name not in index.param:
+                _parameters_only(0, var)
+        blocks.append((len(blocks) + 1, _start_block(state.var, state.start)))
         state_names.add(state.name)
-    for slot, (var, fv) in enumerate(model.outputs):
+    for var, fv in model.outputs:
         if var.der or var.name in state_names or fv.start is None:
             continue
         if any(u.name not in index.param for u in variables(fv.start)):
             continue  # a guess that is not in parameters only: keep 0
-        sx = scope.convert(fv.start)
-        if sx.is_zero():
-            continue
-        outputs.append((_dense(sx), Arg("v", (slot,))))
-    return [scope.kernel(f"start_kernel{k // IO_CHUNK}", [], outputs[k:k + IO_CHUNK])
-            for k in range(0, len(outputs), IO_CHUNK)]
+        if isinstance(fv.start, Num) and fv.start.value == 0:
+            continue  # v starts at 0
+        blocks.append((len(blocks) + 1, _start_block(var, fv.start)))
+    return _Planner(model, index, "start", strict=False).run_rerolled(blocks)
+
+
+def _start_block(var: Var, start: Expr) -> Block:
+    return Block((var,), (Equation(var, start, "start", "start value", None),), solution=start)
 
 
 def _jacobian_kernel(model: CausalModel, index: _Index, ode_steps: list[Step]
@@ -988,7 +1003,7 @@ def plan(model: CausalModel) -> Plan:
     index = _Index(model)
     kinds = param_kinds(model)
     bind, computed = _bind_kernel(model, index, kinds)
-    start = _start_kernel(model, index)
+    start = _start_steps(model, index)
     init_steps = _Planner(model, index, "init", strict=False).run(model.initial_blocks)
     needed = derivative_blocks(model, index)
     numbered = list(enumerate(model.blocks, 1))

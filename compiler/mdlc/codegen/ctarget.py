@@ -115,6 +115,9 @@ def _unknowns_text(block: Block, limit: int = 8) -> str:
 
 
 def _block_comments(number: int, total: int, block: Block, kind: str, init: bool) -> list[str]:
+    if block.equations and block.equations[0].kind == "start":  # casadi_backend._start_steps
+        return [f"start value of {var_name(block.unknowns[0])}: "
+                f"{_safe_text(block.equations[0].rhs)}"]
     label = f"{'initial ' if init else ''}block {number}/{total}"
     if kind == "explicit" and len(block.unknowns) == 1 and len(block.equations) == 1:
         return [f"{label}: {var_name(block.unknowns[0])} from {_equation_text(block.equations[0])}"]
@@ -386,11 +389,9 @@ def context(model: CausalModel) -> dict[str, Any]:
         kernels.append(_kernel_record(kernel, f"bind_kernel{k}", _BIND_PARAMS, names,
                                       ["computed parameters, in binding order"]))
         bind_calls.append(f"bind_kernel{k}(p);")
-    start_calls: list[str] = []
-    for k, kernel in enumerate(the_plan.start):
-        kernels.append(_kernel_record(kernel, f"start_kernel{k}", _CHUNK_PARAMS, names,
-                                      ["start values of the states; guesses for the others"]))
-        start_calls.append(f"start_kernel{k}(t, p, v);")
+    start_calls = [line for call in _steps(the_plan.start, len(the_plan.start), False, names,
+                                           kernels, loops)
+                   for line in call["lines"]]
     init_calls = _steps(the_plan.init_steps, len(model.initial_blocks), True, names, kernels, loops,
                         c_names)
     ode_calls = _steps(the_plan.ode_steps, len(model.blocks), False, names, kernels, loops,
