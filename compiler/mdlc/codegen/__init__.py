@@ -61,6 +61,7 @@ def generate(model: CausalModel, target: str = "c") -> dict[str, str]:
         raise ValueError(f"unknown code generation target {target!r}")
     context = ctarget.context(model)
     files = {path: render(template, context) for path, template in TARGETS[target]}
+    files["model.c"], context["guid"] = ctarget.with_guid(files["model.c"])
     files["model_info.json"] = ctarget.info_json(context)
     if context.get("build_info"):
         # what external functions need to build (build.py, fmu.py): absolute paths

@@ -429,6 +429,7 @@ def _symbolic_linear(scope: _Scope, block: Block, slots: list[int]) -> list[ca.S
 
 # ---------------------------------------------------------------- planning
 
+
 def _opaque_call(block: Block, functions: dict) -> Call | None:
     """The call when the block is `h = f(args)` solved for h with f a user function;
     a positioned error when a user function is called in any other kind of block."""
@@ -461,8 +462,10 @@ def _block_kind(block: Block) -> str:
 
 
 class _Planner:
-    def __init__(self, model: CausalModel, index: _Index, prefix: str, strict: bool):
+    def __init__(self, model: CausalModel, index: _Index, prefix: str, strict: bool,
+                 reads: Callable[[Block], set[Var]] | None = None):
         self.model = model
+        self.reads = reads or _block_reads  # what a block reads (memoized over one plan)
         self.index = index
         self.prefix = prefix  # 'ode' | 'init'
         self.strict = strict  # ODE: reading a not-yet-computed variable is a bug upstream
@@ -503,7 +506,7 @@ class _Planner:
                 return None
             return reroll.shape(block.solution, is_param)
 
-        for item in reroll.schedule(blocks, slot_of, _block_reads, shape_of):
+        for item in reroll.schedule(blocks, slot_of, self.reads, shape_of):
             if isinstance(item, reroll.Group):
                 self._flush()
                 self.steps.append(self._repeated(item))
@@ -817,7 +820,8 @@ def _jacobian_kernel(model: CausalModel, index: _Index, ode_steps: list[Step]
     return Kernel(f, [a for _, a in ins], [Arg("J", tuple(range(sp.nnz())))]), "", pattern
 
 
-def _tangent_jacobian(model: CausalModel, index: _Index, steps: list[Step]
+def _tangent_jacobian(model: CausalModel, index: _Index, steps: list[Step],
+                      reads: Callable[[Block], set[Var]]
                       ) -> tuple[list[Step] | None, list[list[int]] | None, str,
                                  tuple[list[int], list[int]] | None]:
     """The Jacobian of a rerolled model as forward-mode derivatives: (tangent
@@ -827,7 +831,7 @@ def _tangent_jacobian(model: CausalModel, index: _Index, steps: list[Step]
     stays a chunk, a loop a loop), and model.c sweeps them once per color with
     the seeds dv[x_j] = 1 for the columns j of the color; the values are exact,
     like the composed kernel's."""
-    pattern = structural_pattern(model, index)
+    pattern = structural_pattern(model, index, reads)
     if any(isinstance(step, (LoopStep, CallStep)) for step in steps):
         why = "an ODE block calls an opaque function" if any(
             isinstance(step, CallStep) for step in steps) else \
@@ -910,7 +914,9 @@ def _compose_rows(step: RepeatedStep, t: ca.SX, values: dict[int, ca.SX],
     return True
 
 
-def structural_pattern(model: CausalModel, index: _Index) -> tuple[list[int], list[int]] | None:
+def structural_pattern(model: CausalModel, index: _Index,
+                       reads: Callable[[Block], set[Var]] | None = None
+                       ) -> tuple[list[int], list[int]] | None:
     """The CSC pattern of d(dx)/dx from the block structure alone: a block's
     unknowns depend on every state that any variable in its equations depends
     on (a superset of the true pattern). Sets of states are Python ints used
@@ -918,19 +924,15 @@ def structural_pattern(model: CausalModel, index: _Index) -> tuple[list[int], li
     n = len(model.states)
     if n == 0:
         return None
+    reads = reads or _reads_memo()
     deps: dict[int, int] = {slot: 1 << k for k, slot in enumerate(index.state_slots)}
     for block in model.blocks:
         slots = {index.var.get((u.name, u.der)) for u in block.unknowns}
         mask = 0
-        if block.solution is not None and len(block.unknowns) == 1:
-            exprs = [block.solution]
-        else:
-            exprs = [e for eq in block.equations for e in (eq.lhs, eq.rhs)]
-        for e in exprs:
-            for v in variables(e):
-                slot = index.var.get((v.name, v.der))
-                if slot is not None and slot not in slots:
-                    mask |= deps.get(slot, 0)
+        for v in reads(block):
+            slot = index.var.get((v.name, v.der))
+            if slot is not None and slot not in slots:
+                mask |= deps.get(slot, 0)
         for slot in slots:
             if slot is not None:
                 deps[slot] = mask
@@ -949,6 +951,19 @@ def structural_pattern(model: CausalModel, index: _Index) -> tuple[list[int], li
     return (colptr, rowind) if rowind else None
 
 
+def _reads_memo() -> Callable[[Block], set[Var]]:
+    """_block_reads, remembered per block: the planner, the derivative set and the
+    sparsity pattern all ask, and walking every expression is the cost."""
+    memo: dict[int, set[Var]] = {}
+
+    def reads(block: Block) -> set[Var]:
+        r = memo.get(id(block))
+        if r is None:
+            r = memo[id(block)] = _block_reads(block)
+        return r
+    return reads
+
+
 def _block_reads(block: Block) -> set[Var]:
     """The variables a block's kernel reads: its solution, else its equations
     (which also name its unknowns; those are skipped by the caller)."""
@@ -961,7 +976,8 @@ def _block_reads(block: Block) -> set[Var]:
     return out
 
 
-def derivative_blocks(model: CausalModel, index: _Index) -> set[int]:
+def derivative_blocks(model: CausalModel, index: _Index,
+                      reads: Callable[[Block], set[Var]] | None = None) -> set[int]:
     """Positions in model.blocks of the blocks the state derivatives, the
     zero-crossing functions and the assertions depend on: backward
     reachability from those through what each block reads. The others
@@ -988,7 +1004,7 @@ def derivative_blocks(model: CausalModel, index: _Index) -> set[int]:
         if k in needed:
             continue
         needed.add(k)
-        for var in _block_reads(model.blocks[k]):
+        for var in (reads or _block_reads)(model.blocks[k]):
             j = producer.get(index.var.get((var.name, var.der), -1))
             if j is not None and j not in needed:
                 stack.append(j)
@@ -1005,15 +1021,17 @@ def plan(model: CausalModel) -> Plan:
     bind, computed = _bind_kernel(model, index, kinds)
     start = _start_steps(model, index)
     init_steps = _Planner(model, index, "init", strict=False).run(model.initial_blocks)
-    needed = derivative_blocks(model, index)
+    reads = _reads_memo()
+    needed = derivative_blocks(model, index, reads)
     numbered = list(enumerate(model.blocks, 1))
-    planner = _Planner(model, index, "ode", strict=True)
+    planner = _Planner(model, index, "ode", strict=True, reads=reads)
     planner.run_rerolled([nb for nb in numbered if nb[0] - 1 in needed])
     n_derivative_steps = len(planner.steps)
     ode_steps = planner.run_rerolled([nb for nb in numbered if nb[0] - 1 not in needed])
     derivative_steps = ode_steps[:n_derivative_steps]
     if any(isinstance(step, RepeatedStep) for step in derivative_steps):
-        tangents, colors, note, pattern = _tangent_jacobian(model, index, derivative_steps)
+        tangents, colors, note, pattern = _tangent_jacobian(model, index, derivative_steps,
+                                                            reads)
         return Plan(bind, start, init_steps, ode_steps, None, note, computed, pattern,
                     n_derivative_steps, tangents, colors)
     jacobian, note, pattern = _jacobian_kernel(model, index, derivative_steps)

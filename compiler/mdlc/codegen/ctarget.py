@@ -27,7 +27,7 @@ from ..ir.equations import Equation
 from ..ir.expr import Compare, Expr, Var, substitute, to_text, variables
 from . import casadi_backend as cb
 from . import cfunctions
-from .cnames import Identifiers, truncate
+from .cnames import Identifiers, c_string, truncate
 from .cprinter import kernel_signature, print_kernel, c_double
 
 LOOP_TOLERANCE = 1e-10
@@ -59,10 +59,33 @@ _TABLE_REFS = {"tv": "v[ix[{}]]", "tp": "p[ix[{}]]", "tc": "cx[{}]", "dtv": "dv[
 ROWS_SHOWN = 3  # blocks of a loop named in its comment
 
 
-@dataclass(slots=True)
 class _Names:
-    var_ids: list[str]
-    param_ids: list[str]
+    """The C names of v and p slots. A variable or parameter gets its enumerator
+    (V_..., P_...) when the code first names it, so a large rerolled model,
+    whose loops read slots from tables, does not declare thousands of unused
+    ones; event memory and opaque call results (M_..., H_...) always have one."""
+
+    def __init__(self, var_texts: list[str], fixed_vars: dict[int, str],
+                 param_texts: list[str]):
+        self._var_texts = var_texts  # model names of the v slots 0 .. n_vars-1
+        self._param_texts = param_texts
+        self._var_ids = Identifiers("V_")
+        self._param_ids = Identifiers("P_")
+        self.vars: dict[int, str] = {}  # the named v slots (outputs)
+        self.params: dict[int, str] = {}
+        self._fixed = fixed_vars  # memory and hidden slots
+
+    def var(self, k: int) -> str:
+        ident = self._fixed.get(k) or self.vars.get(k)
+        if ident is None:
+            ident = self.vars[k] = self._var_ids.c_identifier(self._var_texts[k])
+        return ident
+
+    def param(self, k: int) -> str:
+        ident = self.params.get(k)
+        if ident is None:
+            ident = self.params[k] = self._param_ids.c_identifier(self._param_texts[k])
+        return ident
 
     def ref(self, arg: cb.Arg, nz: int) -> str:
         if arg.array == "t":
@@ -71,11 +94,11 @@ class _Names:
         if arg.array in _TABLE_REFS:  # one row of a loop's table (RepeatedStep)
             return _TABLE_REFS[arg.array].format(k)
         if arg.array == "v":
-            return f"v[{self.var_ids[k]}]"
+            return f"v[{self.var(k)}]"
         if arg.array == "dv":  # a tangent (forward-mode Jacobian)
-            return f"dv[{self.var_ids[k]}]"
+            return f"dv[{self.var(k)}]"
         if arg.array == "p":
-            return f"p[{self.param_ids[k]}]"
+            return f"p[{self.param(k)}]"
         return f"{arg.array}[{k}]"
 
 
@@ -213,7 +236,7 @@ def _call_step(step: cb.CallStep, total: int, init: bool, names: _Names,
     name = step.arguments.function.name()
     n = len(step.arguments.outputs)
     label = f"{'initial ' if init else ''}block {step.number}/{total}"
-    result = f"v[{names.var_ids[step.slot]}]"
+    result = f"v[{names.var(step.slot)}]"
     if n == 0:
         return {"comments": [f"{label}: call of {step.func}"],
                 "lines": [f"{result} = {c_names[step.func]}();"]}
@@ -270,7 +293,7 @@ def _steps(steps: list[cb.Step], total: int, init: bool, names: _Names,
         status = "MDLC_ERROR" if init else "MDLC_DISCARD"
         loops.append({
             "name": prefix, "n": n, "n_squared": n * n,
-            "slots": [names.var_ids[s] for s in step.slots],
+            "slots": [names.var(s) for s in step.slots],
             "message": text.replace("%", "%%") + " did not converge at t = %.15g: "
                        "max |residual| = %g (%s)",
             "fail_status": status,
@@ -300,6 +323,31 @@ def _var_table(model: CausalModel) -> list[dict[str, str]]:
     return rows
 
 
+def _var_rows(rows: list[dict[str, str]]) -> str:
+    quote = _repeated_text_quoter()
+    return "".join(f"    {{{c_string(r['name'])}, {quote(r['unit'])}, {quote(r['description'])}}},\n"
+                   for r in rows)
+
+
+def _param_rows(rows: list[dict[str, Any]]) -> str:
+    quote = _repeated_text_quoter()
+    return "".join(f"    {{{c_string(r['name'])}, {quote(r['unit'])}, {quote(r['description'])}, "
+                   f"{r['default']}, {r['kind']}, {c_string(r['binding'])}}},\n" for r in rows)
+
+
+def _repeated_text_quoter():
+    """c_string, remembering its results: units and descriptions repeat across a
+    component array."""
+    done: dict[str, str] = {}
+
+    def quote(text: str) -> str:
+        q = done.get(text)
+        if q is None:
+            q = done[text] = c_string(text)
+        return q
+    return quote
+
+
 def _param_table(model: CausalModel, kinds: list[str]) -> list[dict[str, str]]:
     rows = []
     for fv, kind in zip(model.parameters, kinds):
@@ -326,58 +374,34 @@ def _nominal(fv, der: int) -> float:
         else 1.0
 
 
-def guid(model: CausalModel, kinds: list[str]) -> str:
-    """A stable hash of the model structure, formatted like a GUID."""
-    h = hashlib.sha256()
+# model.c names its guid before the guid is known: it is the hash of the text
+# around it (`with_guid`), which holds the whole model (names, parameters,
+# equations as kernels, events) and mdlc's way of compiling it
+GUID_PLACEHOLDER = "{mdlc-guid-of-this-model}"
 
-    def put(s: str) -> None:
-        h.update(s.encode("utf-8"))
-        h.update(b"\0")
 
-    put(model.name)
-    for var, _ in model.outputs:
-        put(var_name(var))
-    for fv, kind in zip(model.parameters, kinds):
-        put(f"{fv.name}:{kind}")
-    for s in model.states:
-        put(f"{s.name}:{_safe_text(s.start, 10**6)}" + (f":der{s.der}" if s.der else ""))
-    for blocks in (model.blocks, model.initial_blocks):
-        put("blocks")
-        for block in blocks:
-            put(",".join(var_name(u) for u in block.unknowns))
-            for eq in block.equations:
-                put(f"{_safe_text(eq.lhs, 10**6)}={_safe_text(eq.rhs, 10**6)}")
-    info = model.events
-    if isinstance(info, EventInfo):  # (only for event models: others keep their guid)
-        put("events")
-        for name in model.memory:
-            put(name)
-        for r in info.relations:
-            put(f"{r.op}:{_safe_text(r.left, 10**6)}:{_safe_text(r.right, 10**6)}")
-        for w in info.whens:
-            for b in w.branches:
-                put(_safe_text(b.condition, 10**6))
-                for a in b.actions:
-                    put(f"{a.kind}:{a.target}:" + (_safe_text(a.value, 10**6) if a.value
-                                                   is not None else a.message))
-    d = h.hexdigest()
-    return f"{{{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}}}"
+def with_guid(text: str) -> tuple[str, str]:
+    """(text with its guid filled in, the guid): a stable hash of the text,
+    formatted like a GUID."""
+    d = hashlib.sha256(text.encode("utf-8")).hexdigest()
+    guid = f"{{{d[:8]}-{d[8:12]}-{d[12:16]}-{d[16:20]}-{d[20:32]}}}"
+    return text.replace(GUID_PLACEHOLDER, guid), guid
 
 
 def context(model: CausalModel) -> dict[str, Any]:
     """Everything model.c.j2 needs, prepared."""
     the_plan = cb.plan(model)
     kinds = cb.param_kinds(model)
-    var_names = Identifiers("V_")
-    param_names = Identifiers("P_")
     memory_names = Identifiers("M_")
     hidden_names = Identifiers("H_")
     functions_c = cfunctions.emit(model.functions) if model.functions else None
     c_names = functions_c.c_names if functions_c is not None else {}
-    names = _Names([var_names.c_identifier(var_name(v)) for v, _ in model.outputs]
-                   + [memory_names.c_identifier(m.lstrip("$")) for m in model.memory]
-                   + [hidden_names.c_identifier(var_name(v)) for v, _ in model.hidden],
-                   [param_names.c_identifier(fv.name) for fv in model.parameters])
+    n_outputs = len(model.outputs)
+    memory_ids = [memory_names.c_identifier(m.lstrip("$")) for m in model.memory]
+    hidden_ids = [hidden_names.c_identifier(var_name(v)) for v, _ in model.hidden]
+    names = _Names([var_name(v) for v, _ in model.outputs],
+                   dict(enumerate(memory_ids + hidden_ids, n_outputs)),
+                   [fv.name for fv in model.parameters])
     index = {(v.name, v.der): k for k, (v, _) in enumerate(model.outputs)}
     state_slots = [index[(s.name, s.der)] for s in model.states]
     der_slots = [index[(s.name, s.der + 1)] for s in model.states]
@@ -439,29 +463,30 @@ def context(model: CausalModel) -> dict[str, Any]:
     return {
         "summary": summary,
         "model_name": model.name,
-        "guid": guid(model, kinds),
+        "guid": GUID_PLACEHOLDER,  # filled in by with_guid after rendering
         "n_states": len(model.states),
         "n_vars": len(model.outputs),
         "n_params": len(model.parameters),
-        "var_enum": [{"ident": i, "index": k}
-                     for k, i in enumerate(names.var_ids[:len(model.outputs)])],
+        "var_enum": [{"ident": names.vars[k], "index": k} for k in sorted(names.vars)],
         # opaque function calls (codegen/cfunctions.py): C text, result slots after the memory
         "functions_c": functions_c.text if functions_c is not None else "",
         "build_info": functions_c.build_info if functions_c is not None else {},
-        "hidden_enum": [{"ident": names.var_ids[n_slot], "index": n_slot, "name": var_name(v)}
-                        for n_slot, (v, _) in enumerate(model.hidden,
-                                                        len(model.outputs) + len(model.memory))],
-        "memory_enum": [{"ident": i, "index": len(model.outputs) + k, "name": m}
-                        for k, (i, m) in enumerate(zip(names.var_ids[len(model.outputs):],
-                                                       model.memory))],
+        "hidden_enum": [{"ident": i, "index": n_slot, "name": var_name(v)}
+                        for n_slot, (i, (v, _)) in enumerate(zip(hidden_ids, model.hidden),
+                                                             n_outputs + len(model.memory))],
+        "memory_enum": [{"ident": i, "index": n_outputs + k, "name": m}
+                        for k, (i, m) in enumerate(zip(memory_ids, model.memory))],
         "events": events,
-        "param_enum": [{"ident": i, "index": k} for k, i in enumerate(names.param_ids)],
+        "param_enum": [{"ident": names.params[k], "index": k} for k in sorted(names.params)],
         # C forbids empty arrays: a placeholder row keeps the tables valid
-        "vars": vars_ or [{"name": "", "unit": "", "description": ""}],
-        "params": params or [{"name": "", "unit": "", "description": "", "default": "0.0",
-                              "kind": "MDLC_PARAM_CONSTANT", "binding": ""}],
-        "state_var_index": [names.var_ids[s] for s in state_slots] or ["0"],
-        "der_var_index": [names.var_ids[s] for s in der_slots] or ["0"],
+        # the tables' rows, model text through c_string (tens of thousands of rows: joined
+        # here, not looped over in the template); C forbids empty arrays: a placeholder row
+        "var_rows": _var_rows(vars_ or [{"name": "", "unit": "", "description": ""}]),
+        "param_rows": _param_rows(params or [{"name": "", "unit": "", "description": "",
+                                              "default": "0.0", "kind": "MDLC_PARAM_CONSTANT",
+                                              "binding": ""}]),
+        "state_var_index": _number_rows(state_slots) or ["0,"],
+        "der_var_index": _number_rows(der_slots) or ["0,"],
         "start_time": c_double(exp.start_time),
         "stop_time": c_double(exp.stop_time),
         "interval": c_double(interval),
@@ -523,7 +548,7 @@ def _info(model: CausalModel, vars_: list[dict[str, str]], params: list[dict[str
 
 def info_json(ctx: dict[str, Any]) -> str:
     info = dict(ctx["info"])
-    info["guid"] = ctx["guid"]
+    info["guid"] = ctx["guid"]  # the filled-in guid (codegen.generate)
     # compact: with indent= json falls back to its pure-Python encoder, which
     # took seconds on large models
     return json.dumps(info, ensure_ascii=False) + "\n"
@@ -541,7 +566,7 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
     slot = {name: n_vars + k for k, name in enumerate(model.memory)}
 
     def mem(name: str) -> str:
-        return names.var_ids[slot[name]]
+        return names.var(slot[name])
 
     def add(kernel: cb.Kernel | None, name: str, out: str, comment: str,
             params: list[tuple[str, str]] = _EVENT_PARAMS) -> str | None:
@@ -580,7 +605,7 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
                     rec["value"] = f"a[{value}]"
                     value += 1
                 if action.kind == "assign":
-                    rec["target"] = f"v[{names.var_ids[index[(action.target, 0)]]}]"
+                    rec["target"] = f"v[{names.var(index[(action.target, 0)])}]"
                 elif action.kind == "reinit":
                     rec["target"] = f"x[{state_index[action.target]}]"
                 elif action.kind == "assert":
@@ -601,7 +626,7 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
         clauses.append({"branches": branches})
     discrete = [n for n in info.pre_variables if (n, 0) in index
                 and model.outputs[index[(n, 0)]][1].variability == "discrete"]
-    pres = [{"memory": mem(pre_memory(n)), "var": names.var_ids[index[(n, 0)]]}
+    pres = [{"memory": mem(pre_memory(n)), "var": names.var(index[(n, 0)])}
             for n in info.pre_variables if (n, 0) in index]
     return {
         "n_relations": len(info.relations),
@@ -623,7 +648,7 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
         # the terminal event does something only for a when-clause on terminal()
         "uses_terminal": uses_terminal,
         "pres": pres,
-        "discrete": [{"var": names.var_ids[index[(n, 0)]],
+        "discrete": [{"var": names.var(index[(n, 0)]),
                       "pre": mem(pre_memory(n)), "name": n} for n in discrete],
         "zero_crossing_texts": [truncate(f"{r.text} at {_span_text(r.span)}", 300)
                                 for r in info.relations],
