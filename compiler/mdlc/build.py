@@ -222,7 +222,9 @@ def build_executable(sources: dict[str, str], output: Path, extra_flags: list[st
                 shutil.copy(cached, output)
             return output
         target = Path(tmp) / "sim" if cached is not None else output
-        if ext is None:
+        if ext is None and len(c_files) == 1 and len(sources[Path(c_files[0]).name]) > SPLIT_BYTES:
+            _compile_halves(c_files[0], flags, include, lib, target, Path(tmp))
+        elif ext is None:
             _run([_cc(), *flags, "-I", str(include), *c_files, str(lib), "-lm", "-o",
                   str(target)], "compiling the generated model")
         else:
@@ -235,6 +237,28 @@ def build_executable(sources: dict[str, str], output: Path, extra_flags: list[st
                 shutil.copy(target, output)
             os.replace(target, cached)  # atomic: a concurrent build sees all or nothing
     return output
+
+
+# model.c files above this size are compiled as two halves at once (its
+# MDLC_PART 1: the code, MDLC_PART 2: the name tables, which are a third to a
+# half of gcc's time on large models), on two cores about 1.6x sooner
+SPLIT_BYTES = 1_000_000
+
+
+def _compile_halves(model_c: str, flags: list[str], include: Path, lib: Path, target: Path,
+                    tmp: Path) -> None:
+    objects = [tmp / f"part{k}.o" for k in (1, 2)]
+    procs = [subprocess.Popen([_cc(), *flags, f"-DMDLC_PART={k}", "-I", str(include), "-c",
+                               model_c, "-o", str(obj)],
+                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+             for k, obj in zip((1, 2), objects)]
+    errors = [proc.communicate()[1] for proc in procs]  # (the other keeps compiling)
+    for proc, err in zip(procs, errors):
+        if proc.returncode != 0:
+            raise MdlcError("compiling the generated model failed (this is a bug in mdlc, "
+                            "please report it):\n" + err[-4000:])
+    _run([_cc(), *flags, *map(str, objects), str(lib), "-lm", "-o", str(target)],
+         "linking the generated model")
 
 
 def cached_executable(sources: dict[str, str], name: str = "", opt: str = MODEL_OPT) -> Path:

@@ -21,6 +21,8 @@ typedef struct {
     long rows;        /* data rows written */
     double last_time; /* time of the last row */
     char *buf;        /* one row's text */
+    const int *same_as; /* the model's csv_same_as, or NULL */
+    int *cell;        /* start of each value's text in buf (n_cols + 1: the end) */
 } mdlc_csv;
 
 /* Create path ("-": stdout) and write the header for model's variables. */

@@ -142,6 +142,12 @@ typedef struct mdlc_model {
      * call this at every stage, the event search at every accepted step.
      * May be NULL: evaluate is used. */
     int (*derivatives)(double t, const double *x, const double *p, double *v, double *dx);
+
+    /* n_vars hints for the result writer, or NULL: csv_same_as[k] = j >= 0
+     * when v[k] is a copy of v[j] (j < k: connected pins, aliases), -j-2 when
+     * it is the negative of v[j], -1 otherwise. The writer copies column j's
+     * text when the values do agree, and formats v[k] when they do not. */
+    const int *csv_same_as;
 } mdlc_model;
 
 /* event_update's `initial` argument: which special event this is */

@@ -42,6 +42,12 @@ static int write_failed(mdlc_csv *c)
  * 80-bit format, or quad precision); elsewhere every number goes through
  * snprintf.
  *
+ * A column the model marks as a copy or the negative of an earlier one
+ * (mdlc_model.csv_same_as) takes that column's text when its value agrees
+ * bit for bit (with the sign flipped for a negative: "%.15g" of -y is "-"
+ * and that of y), so the many connected pins of a large model are formatted
+ * once.
+ *
  * Method: with e the decimal exponent of |x|, p = |x| * 10^(14-e) is
  * computed in long double; its relative error (10^k to within an ulp, one
  * rounding of the product) is below 2e-19, so below 2e-4 in units of the
@@ -183,6 +189,48 @@ int mdlc_format_g15(char *buf, double x)
     return snprintf(buf, CELL_MAX, "%.15g", x);
 }
 
+static void free_rows(mdlc_csv *c)
+{
+    free(c->buf);
+    free(c->cell);
+    c->buf = NULL;
+    c->cell = NULL;
+}
+
+/* the text of v[i] at s when the model says it repeats an earlier column and
+ * the value agrees; returns its length, or -1 to format it */
+static int copy_same(const mdlc_csv *c, const char *row, char *s, const double *v, int i)
+{
+    int j = c->same_as[i];
+    if (j == -1)
+        return -1;
+    int negative = j < -1;
+    if (negative)
+        j = -j - 2;
+    if (j < 0 || j >= i)
+        return -1;
+    uint64_t a, b;
+    memcpy(&a, &v[i], sizeof a);
+    memcpy(&b, &v[j], sizeof b);
+    if (negative)
+        b ^= UINT64_C(1) << 63;
+    if (a != b)
+        return -1;
+    const char *t = row + c->cell[j];
+    int len = c->cell[j + 1] - c->cell[j] - 1; /* without the comma after it */
+    if (!negative) {
+        memcpy(s, t, (size_t)len);
+        return len;
+    }
+    if (t[0] == '-') {
+        memcpy(s, t + 1, (size_t)len - 1);
+        return len - 1;
+    }
+    s[0] = '-';
+    memcpy(s + 1, t, (size_t)len);
+    return len + 1;
+}
+
 int mdlc_csv_open(mdlc_csv *c, const char *path, const mdlc_model *model)
 {
     memset(c, 0, sizeof *c);
@@ -192,15 +240,17 @@ int mdlc_csv_open(mdlc_csv *c, const char *path, const mdlc_model *model)
     pow10_init();
 #endif
     c->buf = malloc((size_t)(c->n_cols + 1) * CELL_MAX + 2);
-    if (!c->buf) {
+    c->same_as = model->csv_same_as;
+    c->cell = c->same_as ? malloc(sizeof(int) * (size_t)(c->n_cols + 1)) : NULL;
+    if (!c->buf || (c->same_as && !c->cell)) {
         mdlc_report(MDLC_ERROR, "out of memory for the rows of '%s'", path);
+        free_rows(c);
         return MDLC_ERROR;
     }
     c->f = strcmp(path, "-") == 0 ? stdout : fopen(path, "w");
     if (!c->f) {
         mdlc_report(MDLC_ERROR, "cannot create '%s': %s", path, strerror(errno));
-        free(c->buf);
-        c->buf = NULL;
+        free_rows(c);
         return MDLC_ERROR;
     }
     put_quoted(c->f, "time");
@@ -216,9 +266,19 @@ int mdlc_csv_write_row(mdlc_csv *c, double t, const double *v)
 {
     char *s = c->buf;
     s += mdlc_format_g15(s, t);
-    for (int i = 0; i < c->n_cols; i++) {
-        *s++ = ',';
-        s += mdlc_format_g15(s, v[i]);
+    if (c->same_as) {
+        for (int i = 0; i < c->n_cols; i++) {
+            *s++ = ',';
+            c->cell[i] = (int)(s - c->buf);
+            int len = copy_same(c, c->buf, s, v, i);
+            s += len >= 0 ? len : mdlc_format_g15(s, v[i]);
+        }
+        c->cell[c->n_cols] = (int)(s - c->buf) + 1;
+    } else {
+        for (int i = 0; i < c->n_cols; i++) {
+            *s++ = ',';
+            s += mdlc_format_g15(s, v[i]);
+        }
     }
     *s++ = '\n';
     size_t len = (size_t)(s - c->buf);
@@ -232,8 +292,7 @@ int mdlc_csv_write_row(mdlc_csv *c, double t, const double *v)
 int mdlc_csv_close(mdlc_csv *c)
 {
     int st = MDLC_OK;
-    free(c->buf);
-    c->buf = NULL;
+    free_rows(c);
     if (!c->f)
         return st;
     if (c->f == stdout ? fflush(c->f) != 0 : fclose(c->f) != 0)

@@ -46,8 +46,10 @@ static uint64_t next(void)
 }
 
 /* whole rows through the writer (repeated values, negatives of earlier ones,
- * zeros of both signs, NaNs): exactly the bytes of printf's rows */
-static void rows_with_repeats(void)
+ * zeros of both signs, NaNs), without and with the model's csv_same_as hints
+ * (which name the earlier column a value repeats, and are sometimes wrong
+ * here): exactly the bytes of printf's rows */
+static void rows_with_repeats(int hinted)
 {
     enum { N = 300, ROWS = 40 };
     static mdlc_var_info vars[N];
@@ -58,10 +60,14 @@ static void rows_with_repeats(void)
         vars[i].unit = "";
         vars[i].description = "";
     }
+    static int hint[N];
     mdlc_model m;
     memset(&m, 0, sizeof m);
     m.n_vars = N;
     m.vars = vars;
+    m.csv_same_as = hinted ? hint : NULL;
+    for (int i = 0; i < N; i++)
+        hint[i] = -1;
     const char *path = "test_csv_rows.csv";
     mdlc_csv csv;
     CHECK(mdlc_csv_open(&csv, path, &m) == MDLC_OK);
@@ -73,10 +79,15 @@ static void rows_with_repeats(void)
         w += sprintf(w, "%.15g", t);
         for (int i = 0; i < N; i++) {
             uint64_t k = next() % 8;
-            if (i > 0 && k < 3)
-                v[i] = v[next() % (uint64_t)i]; /* a repeat */
+            int j = i > 0 ? (int)(next() % (uint64_t)i) : 0;
+            if (r == 0 && i > 0)
+                hint[i] = k < 3 ? j : k < 5 ? -j - 2 : -1; /* a column's hint is fixed */
+            if (hint[i] != -1 && next() % 4 != 0) /* mostly as the hint says */
+                v[i] = hint[i] >= 0 ? v[hint[i]] : -v[-hint[i] - 2];
+            else if (i > 0 && k < 3)
+                v[i] = v[j]; /* a repeat */
             else if (i > 0 && k < 5)
-                v[i] = -v[next() % (uint64_t)i]; /* a negative */
+                v[i] = -v[j]; /* a negative */
             else if (k == 5)
                 v[i] = (next() % 2) ? 0.0 : -0.0;
             else if (k == 6 && r % 5 == 0)
@@ -141,7 +152,8 @@ int main(void)
         same(sin((double)i) * 1e-3);
     }
     CHECK(mdlc_csv_close(&csv) == MDLC_OK);
-    rows_with_repeats();
+    rows_with_repeats(0);
+    rows_with_repeats(1);
     CHECK(mismatches == 0);
     return CHECK_DONE("test_csv");
 }

@@ -10,6 +10,7 @@ the RC ladder (bench/RCCircuit.mdl) through the runtime's implicit solver
 """
 from __future__ import annotations
 
+import json
 import math
 import shutil
 import subprocess
@@ -36,11 +37,12 @@ N = 12
 CHAIN = f"""
 model Cell
   parameter Real a = 1;
+  parameter Real b = 2 * a "computed: a loop in bind_parameters";
   input Real u;
   Real x(start = 1, fixed = true);
   Real y;
 equation
-  der(x) = -a * x^3 + sin(u);
+  der(x) = -0.5 * b * x^3 + sin(u);
   y = x^2;
 end Cell;
 
@@ -111,7 +113,7 @@ def chain_truth(x: np.ndarray, t: float) -> tuple[np.ndarray, np.ndarray]:
     return dx, J
 
 
-def build_chain(tmp_path: Path) -> tuple[Run, str]:
+def build_chain(tmp_path: Path) -> tuple[Run, str, dict]:
     c = compiled(CHAIN, "Chain", until="codegen")
     files = generate(c.causal)
     for name, text in files.items():
@@ -125,14 +127,19 @@ def build_chain(tmp_path: Path) -> tuple[Run, str]:
     x = [0.3 + 0.05 * k for k in range(N)]
     out = subprocess.run([str(tmp_path / "sim"), "eval", "0.7", *map(repr, x)], check=True,
                          capture_output=True, text=True, timeout=60)
-    return Run(out.stdout), files["model.c"]
+    return Run(out.stdout), files["model.c"], json.loads(files["model_info.json"])
 
 
 @pytest.mark.skipif(GCC is None, reason="gcc not found")
 def test_the_rerolled_chain_has_loops_and_exact_derivatives(tmp_path):
-    run, text = build_chain(tmp_path)
+    run, text, info = build_chain(tmp_path)
     assert "for (j = 0; j < 12; j++)" in text and "ode_loop" in text
     assert "forward mode" in text and "jacobian_kernel(" not in text
+    assert "bind_loop" in text and "start_loop" in text
+    p = run.values["p"][0]
+    position = {r["name"]: r["index"] for r in info["params"]}
+    assert [p[position[f"c[{k}].b"]] for k in range(1, N + 1)] == [2.0 * k for k in range(1, N + 1)]
+    assert run.values["x0"][0] == [0.1 * k for k in range(1, N + 1)]
     x = np.array([0.3 + 0.05 * k for k in range(N)])
     dx, J = chain_truth(x, 0.7)
     assert run.status["eval"] == [0] and run.status["jac"] == [0]
@@ -144,11 +151,11 @@ def test_the_rerolled_chain_has_loops_and_exact_derivatives(tmp_path):
 def test_the_straight_line_build_gives_the_same_numbers(tmp_path, monkeypatch):
     (tmp_path / "looped").mkdir()
     (tmp_path / "straight").mkdir()
-    looped, _ = build_chain(tmp_path / "looped")
+    looped, _, _ = build_chain(tmp_path / "looped")
     monkeypatch.setattr(reroll, "MIN_REPEAT", 10**9)
-    straight, text = build_chain(tmp_path / "straight")
-    assert "ode_loop" not in text and "jacobian_kernel(" in text
-    for key in ("v", "dx", "J"):
+    straight, text, _ = build_chain(tmp_path / "straight")
+    assert "ode_loop" not in text and "bind_loop" not in text and "jacobian_kernel(" in text
+    for key in ("p", "x0", "v", "dx", "J"):
         assert np.allclose(looped.values[key][0], straight.values[key][0],
                            rtol=1e-14, atol=1e-16), key
 
@@ -195,3 +202,23 @@ def test_the_rc_ladder_simulates_like_the_straight_line_build(tmp_path, monkeypa
     for name in looped.names:
         assert np.allclose(looped.columns[name], straight.columns[name],
                            rtol=1e-9, atol=1e-12), name
+
+
+@pytest.mark.skipif(GCC is None, reason="gcc not found")
+def test_a_large_model_compiled_as_two_halves_runs_like_one(tmp_path, monkeypatch):
+    # build.py compiles a large model.c as MDLC_PART 1 and 2 at once; forced
+    # here on a small model, the simulator must write the same bytes
+    from mdlc import build
+    text = (ROOT / "bench" / "RCCircuit.mdl").read_text().replace("N = 10 ", "N = 12 ")
+    c = compiled(text, "RCCircuit", until="codegen")
+    outputs = []
+    for label, split in (("one", 10**12), ("halves", 0)):
+        monkeypatch.setattr(build, "SPLIT_BYTES", split)
+        exe = build_executable(c.sources, tmp_path / label, cache=False)
+        csv = tmp_path / f"{label}.csv"
+        listed = subprocess.run([str(exe), "--list-vars"], check=True, capture_output=True,
+                                text=True).stdout
+        subprocess.run([str(exe), "--quiet", "--stop-time", "0.2", "--output", str(csv)],
+                       check=True, capture_output=True, text=True)
+        outputs.append((listed, csv.read_bytes()))
+    assert outputs[0] == outputs[1] and "variable\tC[12].v\tV" in outputs[0][0]

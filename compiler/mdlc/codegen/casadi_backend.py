@@ -178,7 +178,7 @@ Step = ExplicitStep | LoopStep | CallStep | RepeatedStep
 
 @dataclass(slots=True)
 class Plan:
-    bind: list[Kernel]  # computed parameters, in pieces of at most IO_CHUNK outputs
+    bind: list[Step]  # computed parameters: chunks and loops (ExplicitStep, RepeatedStep)
     start: list[Step]  # start values (states) and guesses (others) into v
     init_steps: list[Step]
     ode_steps: list[Step]
@@ -461,6 +461,49 @@ def _block_kind(block: Block) -> str:
     return "loop"
 
 
+def _repeated_step(group: reroll.Group, name: str, index: _Index,
+                   unknown_slot: Callable[[Var], int], out_array: str) -> RepeatedStep:
+    """The loop of a group: the template from the first block, a row per block
+    (the unknown's slot, by unknown_slot, in out_array 'tv' (v) or 'tp' (p))."""
+    first = group.shape
+    rows: list[tuple[int, ...]] = []
+    for (_, block), s in zip(group.blocks, group.shapes):
+        rows.append((unknown_slot(block.unknowns[0]), *(index.slot(var) for var in s.reads),
+                     *(index.param[n] for n in s.params)))
+    consts = [s.constants for s in group.shapes]
+    # a constant equal in every row stays a literal (casadi folds it)
+    varying = [k for k in range(len(first.constants))
+               if any(repr(c[k]) != repr(consts[0][k]) for c in consts)]
+    column = {k: j for j, k in enumerate(varying)}
+    nv, np_ = len(first.reads), len(first.params)
+    t = ca.SX.sym("t")
+    v_sym, p_sym, c_sym = ca.SX.sym("v", nv), ca.SX.sym("p", np_), ca.SX.sym("c", len(varying))
+
+    def leaf(kind: str, k: int) -> ca.SX:
+        if kind == "v":
+            return v_sym[k]
+        if kind == "p":
+            return p_sym[k]
+        return c_sym[column[k]] if k in column else ca.SX(consts[0][k])
+
+    converter = SXConverter(lambda var: ca.SX(0.0), t)
+    solution = group.blocks[0][1].solution
+    assert solution is not None
+    sx = reroll.template(solution, is_param=index.param.__contains__, leaf=leaf,
+                         node=converter.node, literal=ca.SX)
+    ins: list[tuple[ca.SX, Arg]] = [(t, Arg("t"))]
+    if nv:
+        ins.append((v_sym, Arg("tv", tuple(range(1, 1 + nv)))))
+    if np_:
+        ins.append((p_sym, Arg("tp", tuple(range(1 + nv, 1 + nv + np_)))))
+    if varying:
+        ins.append((c_sym, Arg("tc", tuple(range(len(varying))))))
+    f = ca.Function(name, [a for a, _ in ins], [_dense(sx)])
+    return RepeatedStep(Kernel(f, [a for _, a in ins], [Arg(out_array, (0,))]),
+                        [(number, block, "explicit") for number, block in group.blocks],
+                        rows, [tuple(c[k] for k in varying) for c in consts])
+
+
 class _Planner:
     def __init__(self, model: CausalModel, index: _Index, prefix: str, strict: bool,
                  reads: Callable[[Block], set[Var]] | None = None):
@@ -548,47 +591,13 @@ class _Planner:
     def _repeated(self, group: reroll.Group) -> RepeatedStep:
         """One loop for a group: the template from the first block, a row per block."""
         index = self.index
-        first = group.shape
-        rows: list[tuple[int, ...]] = []
-        for (_, block), s in zip(group.blocks, group.shapes):
-            reads = [index.slot(var) for var in s.reads]
-            for slot, var in zip(reads, s.reads):
-                self._check(slot, var)
-            rows.append((index.slot(block.unknowns[0]), *reads, *(index.param[n] for n in s.params)))
-        consts = [s.constants for s in group.shapes]
-        # a constant equal in every row stays a literal (casadi folds it)
-        varying = [k for k in range(len(first.constants))
-                   if any(repr(c[k]) != repr(consts[0][k]) for c in consts)]
-        column = {k: j for j, k in enumerate(varying)}
-        nv, np_ = len(first.reads), len(first.params)
-        t = ca.SX.sym("t")
-        v_sym, p_sym, c_sym = ca.SX.sym("v", nv), ca.SX.sym("p", np_), ca.SX.sym("c", len(varying))
-
-        def leaf(kind: str, k: int) -> ca.SX:
-            if kind == "v":
-                return v_sym[k]
-            if kind == "p":
-                return p_sym[k]
-            return c_sym[column[k]] if k in column else ca.SX(consts[0][k])
-
-        converter = SXConverter(lambda var: ca.SX(0.0), t)
-        solution = group.blocks[0][1].solution
-        assert solution is not None
-        sx = reroll.template(solution, is_param=index.param.__contains__, leaf=leaf,
-                             node=converter.node, literal=ca.SX)
-        ins: list[tuple[ca.SX, Arg]] = [(t, Arg("t"))]
-        if nv:
-            ins.append((v_sym, Arg("tv", tuple(range(1, 1 + nv)))))
-        if np_:
-            ins.append((p_sym, Arg("tp", tuple(range(1 + nv, 1 + nv + np_)))))
-        if varying:
-            ins.append((c_sym, Arg("tc", tuple(range(len(varying))))))
-        name = f"{self.prefix}_loop{len(self.steps)}"
-        f = ca.Function(name, [a for a, _ in ins], [_dense(sx)])
-        self.defined.update(row[0] for row in rows)
-        return RepeatedStep(Kernel(f, [a for _, a in ins], [Arg("tv", (0,))]),
-                            [(number, block, "explicit") for number, block in group.blocks],
-                            rows, [tuple(c[k] for k in varying) for c in consts])
+        for s in group.shapes:
+            for var in s.reads:
+                self._check(index.slot(var), var)
+        step = _repeated_step(group, f"{self.prefix}_loop{len(self.steps)}", index,
+                              index.slot, "tv")
+        self.defined.update(row[0] for row in step.rows)
+        return step
 
     def _call(self, number: int, block: Block, call: Call, slot: int) -> CallStep:
         scope = _Scope(self.index, self._check)
@@ -702,25 +711,55 @@ def _parameters_only(slot: int, var: Var) -> None:
 IO_CHUNK = 2000  # outputs per bind/start kernel: keeps casadi Functions and C functions small
 
 
-def _bind_kernel(model: CausalModel, index: _Index, kinds: list[str]) -> tuple[list[Kernel], list[int]]:
+def _bind_steps(model: CausalModel, index: _Index, kinds: list[str]) -> tuple[list[Step], list[int]]:
+    """The computed parameters, in binding order: chunks of at most IO_CHUNK
+    bindings (a later binding in a chunk uses an earlier one's expression), and
+    loops for the bindings of one shape and level (a component array's)."""
     computed = [k for k, kind in enumerate(kinds) if kind == "computed"]
-    kernels = []
-    for first in range(0, len(computed), IO_CHUNK):
-        # a fresh scope per piece: later pieces read earlier results from p[]
-        scope = _Scope(index, _parameters_only)
-        outputs = []
-        for k in computed[first:first + IO_CHUNK]:
-            binding = model.parameters[k].binding
-            assert binding is not None
-            if depends_on_time(binding):
-                raise MdlcError(f"code generation: the binding of parameter "
-                                f"{model.parameters[k].name} depends on time",
-                                model.parameters[k].span)
-            sx = scope.convert(binding)
-            scope.p_bound[k] = sx  # later bindings in this piece read this expression
-            outputs.append((_dense(sx), Arg("p", (k,))))
-        kernels.append(scope.kernel(f"bind_kernel{len(kernels)}", [], outputs))
-    return kernels, computed
+    blocks: list[tuple[int, Block]] = []
+    for k in computed:
+        fv = model.parameters[k]
+        assert fv.binding is not None
+        if depends_on_time(fv.binding):
+            raise MdlcError(f"code generation: the binding of parameter {fv.name} depends "
+                            "on time", fv.span)
+        blocks.append((len(blocks) + 1, Block((Var(fv.name),), (), solution=fv.binding)))
+
+    def slot_of(var: Var) -> int | None:
+        return index.param.get(var.name)
+
+    def shape_of(block: Block) -> reroll.Shape | None:
+        assert block.solution is not None
+        s = reroll.shape(block.solution, index.param.__contains__)
+        return s if s is not None and not s.reads else None  # (a variable: the error below)
+
+    steps: list[Step] = []
+    scope: _Scope | None = None
+    outputs: list[tuple[ca.SX, Arg]] = []
+
+    def flush() -> None:
+        nonlocal scope, outputs
+        if scope is not None:
+            steps.append(ExplicitStep(scope.kernel(f"bind_kernel{len(steps)}", [], outputs), []))
+        scope, outputs = None, []
+
+    for item in reroll.schedule(blocks, slot_of, lambda b: variables(b.solution), shape_of):
+        if isinstance(item, reroll.Group):
+            flush()
+            steps.append(_repeated_step(item, f"bind_loop{len(steps)}", index,
+                                        lambda var: index.param[var.name], "tp"))
+            continue
+        _, block = item
+        k = index.param[block.unknowns[0].name]
+        if scope is None:
+            scope = _Scope(index, _parameters_only)
+        sx = scope.convert(block.solution)  # type: ignore[arg-type]
+        scope.p_bound[k] = sx  # later bindings in this chunk read this expression
+        outputs.append((_dense(sx), Arg("p", (k,))))
+        if len(outputs) >= IO_CHUNK:
+            flush()
+    flush()
+    return steps, computed
 
 
 def _start_steps(model: CausalModel, index: _Index) -> list[Step]:
@@ -1018,7 +1057,7 @@ def plan(model: CausalModel) -> Plan:
     reads an output-only one (the planner's strict check would say so)."""
     index = _Index(model)
     kinds = param_kinds(model)
-    bind, computed = _bind_kernel(model, index, kinds)
+    bind, computed = _bind_steps(model, index, kinds)
     start = _start_steps(model, index)
     init_steps = _Planner(model, index, "init", strict=False).run(model.initial_blocks)
     reads = _reads_memo()

@@ -24,7 +24,7 @@ from ..ir.causal import Block, CausalModel
 from ..ir.events import (INITIAL_MEMORY, TERMINAL_MEMORY, EventInfo, is_memory, pre_memory,
                          sample_instant_memory)
 from ..ir.equations import Equation
-from ..ir.expr import Compare, Expr, Var, substitute, to_text, variables
+from ..ir.expr import Compare, Expr, Neg, Var, substitute, to_text, variables
 from . import casadi_backend as cb
 from . import cfunctions
 from .cnames import Identifiers, c_string, truncate
@@ -197,7 +197,7 @@ def _repeated_record(step: cb.RepeatedStep, total: int, init: bool, names: _Name
         lines.append(f"    const double *cx = {owner}_cx + {n_const} * j;")
     if table is not None:
         tables = []
-    comments = [f"{n} blocks of one shape, one per row of {owner}_ix (the unknown's v slot, "
+    comments = [f"{n} blocks of one shape, one per row of {owner}_ix (the unknown's slot, "
                 "the v slots read, the p slots read)" + (f" and {owner}_cx (constants)"
                                                            if n_const else "") + "; the first:"]
     for number, block, kind in step.blocks[:ROWS_SHOWN]:
@@ -323,6 +323,34 @@ def _var_table(model: CausalModel) -> list[dict[str, str]]:
     return rows
 
 
+def _csv_same_as(model: CausalModel, index: dict[tuple[str, int], int]) -> list[int] | None:
+    """mdlc_model.csv_same_as: for each CSV column, an earlier column it copies
+    (j) or negates (-j-2) through blocks `x = y` / `x = -y`, followed to the
+    first column of the chain; -1 for the others. None when there is none."""
+    n = len(model.outputs)
+    root: dict[int, tuple[int, bool]] = {}  # column -> (column it equals, negated)
+    same = [-1] * n
+    for block in model.blocks:
+        sol = block.solution
+        negated = isinstance(sol, Neg)
+        if negated:
+            sol = sol.operand  # type: ignore[union-attr]
+        if not isinstance(sol, Var) or len(block.unknowns) != 1:
+            continue
+        dst = index.get((block.unknowns[0].name, block.unknowns[0].der))
+        src = index.get((sol.name, sol.der))
+        if dst is None or src is None:
+            continue  # a parameter, event memory, ...
+        first, neg = root.get(src, (src, False))
+        neg ^= negated
+        root[dst] = (first, neg)
+        for j, j_neg in ((first, neg), (src, negated)):
+            if j < dst:
+                same[dst] = -j - 2 if j_neg else j
+                break
+    return same if any(j != -1 for j in same) else None
+
+
 def _var_rows(rows: list[dict[str, str]]) -> str:
     quote = _repeated_text_quoter()
     return "".join(f"    {{{c_string(r['name'])}, {quote(r['unit'])}, {quote(r['description'])}}},\n"
@@ -409,10 +437,18 @@ def context(model: CausalModel) -> dict[str, Any]:
     kernels: list[dict[str, Any]] = []
     loops: list[dict[str, Any]] = []
     bind_calls: list[str] = []
-    for k, kernel in enumerate(the_plan.bind):
-        kernels.append(_kernel_record(kernel, f"bind_kernel{k}", _BIND_PARAMS, names,
-                                      ["computed parameters, in binding order"]))
-        bind_calls.append(f"bind_kernel{k}(p);")
+    for step in the_plan.bind:
+        name = step.kernel.function.name()  # type: ignore[union-attr]
+        if isinstance(step, cb.RepeatedStep):
+            record = _repeated_record(step, len(the_plan.computed_params), False, names,
+                                      _BIND_PARAMS)
+            record["comments"] = [f"{len(step.rows)} computed parameters of one shape, one per "
+                                  f"row of {name}_ix (the parameter, the parameters read)"]
+            kernels.append(record)
+        else:
+            kernels.append(_kernel_record(step.kernel, name, _BIND_PARAMS, names,  # type: ignore[union-attr]
+                                          ["computed parameters, in binding order"]))
+        bind_calls.append(f"{name}(p);")
     start_calls = [line for call in _steps(the_plan.start, len(the_plan.start), False, names,
                                            kernels, loops)
                    for line in call["lines"]]
@@ -485,6 +521,7 @@ def context(model: CausalModel) -> dict[str, Any]:
         "param_rows": _param_rows(params or [{"name": "", "unit": "", "description": "",
                                               "default": "0.0", "kind": "MDLC_PARAM_CONSTANT",
                                               "binding": ""}]),
+        "csv_same_as": _number_rows(same) if (same := _csv_same_as(model, index)) else None,
         "state_var_index": _number_rows(state_slots) or ["0,"],
         "der_var_index": _number_rows(der_slots) or ["0,"],
         "start_time": c_double(exp.start_time),
