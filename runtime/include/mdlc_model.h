@@ -13,7 +13,10 @@
  *                (the CSV is `time`, then v[0..n_vars-1]); states come first,
  *                so v[state_var_index[k]] == x[k] after evaluate().
  *                v is persistent between calls: Newton blocks warm-start
- *                from the values left there by the previous call.
+ *                from the values left there by the previous call, and the
+ *                variables that depend on parameters alone are computed by
+ *                initialize() only (evaluate and derivatives read them), so
+ *                v must come from initialize (or a copy of such a v).
  *   dx[n_states] state derivatives
  */
 #ifndef MDLC_MODEL_H

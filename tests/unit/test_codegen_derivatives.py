@@ -70,7 +70,9 @@ const char *mdlc_last_message(void) { return ""; }
 
 #define SENTINEL 12345.0
 
-/* usage: main X0 X1: evaluate and derivatives at (t = 0.3, x) */
+/* usage: main X0 X1 [K...]: evaluate and derivatives at (t = 0.3, x); before
+   derivatives every v entry but the K (the variables of parameters alone, which
+   initialize computes once) is overwritten */
 int main(int argc, char **argv)
 {
     const mdlc_model *m = &mdlc_generated_model;
@@ -79,7 +81,7 @@ int main(int argc, char **argv)
     double *x = calloc((size_t)ns + 1, sizeof(double));
     double *v = calloc((size_t)nw + 1, sizeof(double));
     double *dx = calloc((size_t)ns + 1, sizeof(double));
-    if (argc != 1 + ns || m->derivatives == NULL) {
+    if (argc < 1 + ns || m->derivatives == NULL) {
         printf("derivatives %d\n", m->derivatives != NULL);
         return 1;
     }
@@ -89,7 +91,13 @@ int main(int argc, char **argv)
     for (k = 0; k < ns; k++) x[k] = atof(argv[1 + k]);
     printf("evaluate %d\n", m->evaluate(0.3, x, p, v, dx));
     for (k = 0; k < ns; k++) printf("dx_eval %d %.17g\n", k, dx[k]);
-    for (k = 0; k < m->n_vars; k++) v[k] = SENTINEL;
+    {
+        double *kept = calloc((size_t)nw + 1, sizeof(double));
+        for (k = 0; k < m->n_vars; k++) kept[k] = v[k];
+        for (k = 0; k < m->n_vars; k++) v[k] = SENTINEL;
+        for (k = 1 + ns; k < argc; k++) v[atoi(argv[k])] = kept[atoi(argv[k])];
+        free(kept);
+    }
     printf("derivatives %d\n", m->derivatives(0.3, x, p, v, dx));
     for (k = 0; k < ns; k++) printf("dx_der %d %.17g\n", k, dx[k]);
     for (k = 0; k < m->n_vars; k++)
@@ -123,11 +131,14 @@ def test_the_derivative_blocks_exclude_the_output_only_ones(causal):
             out |= {to_text(u) for b in blocks for u in b.unknowns}
         return out
     derivative, output = unknowns(the_plan.ode_steps[:n]), unknowns(the_plan.ode_steps[n:])
-    assert OUTPUT_ONLY <= output and not OUTPUT_ONLY & derivative
+    constant = unknowns(the_plan.param_steps)  # of parameters alone: once, at initialization
+    assert OUTPUT_ONLY - constant <= output and not OUTPUT_ONLY & derivative
     assert {"der(C1.v)", "der(C2.v)", "R1.i", "C2.i"} <= derivative
-    assert not derivative & output
-    # every block is in one of the two groups
-    assert derivative | output == {to_text(u) for b in causal.blocks for u in b.unknowns}
+    assert {"R1.R_actual", "source.v", "C1.n.v"} <= constant
+    assert not derivative & output and not constant & (derivative | output)
+    # every block is in one of the three groups
+    assert derivative | output | constant == \
+        {to_text(u) for b in causal.blocks for u in b.unknowns}
     # the Newton block for y is output-only: the analytic Jacobian exists all the same
     assert any(isinstance(s, cb.LoopStep) for s in the_plan.ode_steps[n:])
     assert not any(isinstance(s, cb.LoopStep) for s in the_plan.ode_steps[:n])
@@ -143,9 +154,13 @@ def test_derivatives_and_evaluate_give_the_same_dx(causal, tmp_path):
                     "-lm", "-o", "harness"], cwd=tmp_path, check=True, capture_output=True,
                    text=True)
     names = [s.name for s in causal.states]
+    column = {to_text(var): k for k, (var, _) in enumerate(causal.outputs)}
+    kept = [str(column[to_text(u)]) for step in cb.plan(causal).param_steps
+            for _, b, _ in step.blocks for u in b.unknowns]
+    assert kept  # R1.R_actual, source.v, ...
     for x in ([0.5, 0.0], [1.7, -0.4], [-3.0, 2.5]):
-        out = subprocess.run([str(tmp_path / "harness"), *map(repr, x)], capture_output=True,
-                             text=True, check=True).stdout.splitlines()
+        out = subprocess.run([str(tmp_path / "harness"), *map(repr, x), *kept],
+                             capture_output=True, text=True, check=True).stdout.splitlines()
         assert "evaluate 0" in out and "derivatives 0" in out
         dx_eval = [float(line.split()[2]) for line in out if line.startswith("dx_eval")]
         dx_der = [float(line.split()[2]) for line in out if line.startswith("dx_der")]

@@ -222,3 +222,18 @@ def test_a_large_model_compiled_as_two_halves_runs_like_one(tmp_path, monkeypatc
                        check=True, capture_output=True, text=True)
         outputs.append((listed, csv.read_bytes()))
     assert outputs[0] == outputs[1] and "variable\tC[12].v\tV" in outputs[0][0]
+
+
+def test_rows_at_fixed_strides_need_no_table():
+    from mdlc.codegen.ctarget import MIN_RUN, _runs
+    rows = [(10 + 5 * j, j, 100) for j in range(10)]
+    assert _runs(rows) == ([(0, 10, [5, 1, 0])], [])
+    broken = rows[:6] + [(999, 6, 100)] + rows[7:]  # one row off the progression
+    runs, rest = _runs(broken)
+    covered = sorted([r for first, count, _ in runs for r in range(first, first + count)] + rest)
+    assert covered == list(range(10)) and runs[0] == (0, 6, [5, 1, 0])
+    assert all(count >= MIN_RUN for _, count, _ in runs)
+    for first, count, strides in runs:  # every row of a run is on its progression
+        for j in range(count):
+            assert broken[first + j] == tuple(a + d * j for a, d in zip(broken[first], strides))
+    assert _runs(rows[:MIN_RUN - 1]) == ([], list(range(MIN_RUN - 1)))

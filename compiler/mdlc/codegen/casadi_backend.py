@@ -196,6 +196,8 @@ class Plan:
     # color (columns of jac_pattern sharing no row: colors[c] lists them)
     tangents: list[Step] | None = None
     colors: list[list[int]] | None = None
+    # the ODE blocks of parameters alone (parameter_only_blocks): run by initialize
+    param_steps: list[Step] = field(default_factory=list)
 
 
 # ---------------------------------------------------------------- Expr -> SX
@@ -1061,21 +1063,48 @@ def plan(model: CausalModel) -> Plan:
     start = _start_steps(model, index)
     init_steps = _Planner(model, index, "init", strict=False).run(model.initial_blocks)
     reads = _reads_memo()
-    needed = derivative_blocks(model, index, reads)
     numbered = list(enumerate(model.blocks, 1))
+    constant = parameter_only_blocks(model, index, reads)
+    param_steps = _Planner(model, index, "param", strict=True, reads=reads).run_rerolled(
+        [nb for nb in numbered if nb[0] - 1 in constant])
+    # their values are known to the ODE kernels (and constants of its Jacobian)
+    index.known_slots += [index.slot(model.blocks[k].unknowns[0]) for k in sorted(constant)]
+    needed = derivative_blocks(model, index, reads) - constant
     planner = _Planner(model, index, "ode", strict=True, reads=reads)
     planner.run_rerolled([nb for nb in numbered if nb[0] - 1 in needed])
     n_derivative_steps = len(planner.steps)
-    ode_steps = planner.run_rerolled([nb for nb in numbered if nb[0] - 1 not in needed])
+    ode_steps = planner.run_rerolled([nb for nb in numbered if nb[0] - 1 not in needed
+                                      and nb[0] - 1 not in constant])
     derivative_steps = ode_steps[:n_derivative_steps]
     if any(isinstance(step, RepeatedStep) for step in derivative_steps):
         tangents, colors, note, pattern = _tangent_jacobian(model, index, derivative_steps,
                                                             reads)
         return Plan(bind, start, init_steps, ode_steps, None, note, computed, pattern,
-                    n_derivative_steps, tangents, colors)
+                    n_derivative_steps, tangents, colors, param_steps)
     jacobian, note, pattern = _jacobian_kernel(model, index, derivative_steps)
     return Plan(bind, start, init_steps, ode_steps, jacobian, note, computed, pattern,
-                n_derivative_steps)
+                n_derivative_steps, param_steps=param_steps)
+
+
+def parameter_only_blocks(model: CausalModel, index: _Index,
+                          reads: Callable[[Block], set[Var]]) -> set[int]:
+    """Positions of the explicit blocks whose value follows from the parameters
+    alone (directly or through other such blocks; not time, states or event
+    memory): a resistor's R_actual at a fixed temperature, a gear's inertia
+    seen at the motor. They are computed once, at initialization, not at
+    every evaluation."""
+    constant: set[int] = set()
+    slots: set[int] = set()
+    for k, block in enumerate(model.blocks):
+        sol = block.solution
+        if sol is None or len(block.unknowns) != 1 or depends_on_time(sol) or \
+                _opaque_call(block, model.functions) is not None:
+            continue
+        if all(var.name in index.param or index.var.get((var.name, var.der)) in slots
+               for var in reads(block)):
+            constant.add(k)
+            slots.add(index.slot(block.unknowns[0]))
+    return constant
 
 
 # ---------------------------------------------------------------- events

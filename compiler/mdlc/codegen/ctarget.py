@@ -173,10 +173,44 @@ def _kernel_record(kernel: cb.Kernel, name: str, params: list[tuple[str, str]],
             "comments": comments, "body": body}
 
 
+MIN_RUN = 4  # rows in arithmetic progression computed without a table
+
+
+def _runs(rows: list[tuple[int, ...]]) -> tuple[list[tuple[int, int, list[int]]], list[int]]:
+    """Split a loop's rows into runs of consecutive rows whose every column is an
+    arithmetic progression, (first row, count, column strides), at least
+    MIN_RUN long, and the other rows (a table); a component array's variables
+    usually lie at a fixed stride in v, so most loops need no table at all."""
+    runs: list[tuple[int, int, list[int]]] = []
+    rest: list[int] = []
+    j, n = 0, len(rows)
+    while j < n:
+        k = j + 1
+        strides = [b - a for a, b in zip(rows[j], rows[k])] if k < n else []
+        while k < n and all(rows[k][c] - rows[k - 1][c] == d for c, d in enumerate(strides)):
+            k += 1
+        if k - j >= MIN_RUN:
+            runs.append((j, k - j, strides))
+            j = k
+        else:
+            rest.append(j)
+            j += 1
+    return runs, rest
+
+
+def _progression(a: int, d: int) -> str:
+    """a + d*j as C."""
+    step = "" if d == 0 else "j" if d == 1 else f"{d} * j"
+    if not step:
+        return str(a)
+    return step if a == 0 else f"{a} + {step}"
+
+
 def _repeated_record(step: cb.RepeatedStep, total: int, init: bool, names: _Names,
                      params: list[tuple[str, str]] = _CHUNK_PARAMS,
                      table: str | None = None) -> dict[str, Any]:
-    """A loop over the rows of a table: the row's slots in ix, its constants in cx.
+    """A loop over the rows: ix holds the row's slots (computed, for a run of rows
+    at fixed strides, else read from the table {name}_ix), cx its constants.
     `table`: the name of a loop printed before whose tables this one reads."""
     name = step.kernel.function.name()
     n, width = len(step.rows), len(step.rows[0])
@@ -184,29 +218,45 @@ def _repeated_record(step: cb.RepeatedStep, total: int, init: bool, names: _Name
     _, body = print_kernel(step.kernel.function, name, params,
                            input_ref=lambda i, nz: names.ref(step.kernel.inputs[i], nz),
                            output_ref=lambda i, nz: names.ref(step.kernel.outputs[i], nz))
-    tables = [f"static const int {name}_ix[{n * width}] = {{"]
-    tables += [f"    {', '.join(map(str, row))}," for row in step.rows]
-    tables.append("};")
-    lines = ["int j;", f"for (j = 0; j < {n}; j++) {{",
-             f"    const int *ix = {owner}_ix + {width} * j;"]
+    runs, rest = _runs(step.rows)
+    # rows in the order the loops take them: the runs, then the table's rows
+    order = [r for first, count, _ in runs for r in range(first, first + count)] + rest
     n_const = len(step.constants[0])
+    tables = []
+    if rest:
+        tables += [f"static const int {name}_ix[{len(rest) * width}] = {{"]
+        tables += [f"    {', '.join(map(str, step.rows[r]))}," for r in rest]
+        tables.append("};")
     if n_const:
         tables.append(f"static const double {name}_cx[{n * n_const}] = {{")
-        tables += [f"    {', '.join(map(c_double, row))}," for row in step.constants]
+        tables += [f"    {', '.join(map(c_double, step.constants[r]))}," for r in order]
         tables.append("};")
-        lines.append(f"    const double *cx = {owner}_cx + {n_const} * j;")
     if table is not None:
         tables = []
-    comments = [f"{n} blocks of one shape, one per row of {owner}_ix (the unknown's slot, "
-                "the v slots read, the p slots read)" + (f" and {owner}_cx (constants)"
-                                                           if n_const else "") + "; the first:"]
+    indent = "    "
+    inner = "".join(f"{indent}{line}\n" for line in body.splitlines())
+    text = f"{indent}int j;\n"
+    offset = 0
+    for first, count, strides in runs + ([(-1, len(rest), [])] if rest else []):
+        text += f"{indent}for (j = 0; j < {count}; j++) {{\n"
+        if first >= 0:
+            slots = ", ".join(_progression(a, d) for a, d in zip(step.rows[first], strides))
+            text += f"{indent * 2}const int ix[{width}] = {{{slots}}};\n"
+        else:
+            text += f"{indent * 2}const int *ix = {owner}_ix + {width} * j;\n"
+        if n_const:
+            text += f"{indent * 2}const double *cx = {owner}_cx + {n_const} * ({offset} + j);\n"
+        text += inner + f"{indent}}}\n"
+        offset += count
+    where = f"{len(runs)} run{'s' if len(runs) != 1 else ''} at fixed strides" + \
+        (f", {len(rest)} rows of {owner}_ix" if rest else "")
+    comments = [f"{n} blocks of one shape ({where}; a row: the unknown's slot, the v slots "
+                "read, the p slots read" + (f"; constants in {owner}_cx" if n_const else "")
+                + "); the first:"]
     for number, block, kind in step.blocks[:ROWS_SHOWN]:
         comments += _block_comments(number, total, block, kind, init)
     if n > ROWS_SHOWN:
         comments.append(f"... ({n - ROWS_SHOWN} more)")
-    indent = "    "
-    text = "".join(f"{indent}{line}\n" for line in lines) + \
-        "".join(f"{indent}{line}\n" for line in body.splitlines()) + f"{indent}}}\n"
     return {"helpers": "\n".join(tables) + "\n\n" if tables else "",
             "signature": kernel_signature(name, params),
             "comments": comments, "body": text}
@@ -456,6 +506,9 @@ def context(model: CausalModel) -> dict[str, Any]:
                         c_names)
     ode_calls = _steps(the_plan.ode_steps, len(model.blocks), False, names, kernels, loops,
                        c_names)
+    param_calls = [line for call in _steps(the_plan.param_steps, len(model.blocks), False, names,
+                                           kernels, loops, c_names)
+                   for line in call["lines"]]
     # one call per step: the derivative steps come first (casadi_backend.plan)
     n_der = the_plan.n_derivative_steps
     if n_der is None:
@@ -536,6 +589,7 @@ def context(model: CausalModel) -> dict[str, Any]:
         "loop_max_iterations": LOOP_MAX_ITERATIONS,
         "bind_calls": bind_calls,
         "start_calls": start_calls,
+        "param_calls": param_calls,
         "init_calls": init_calls,
         "derivative_calls": ode_calls[:n_der],
         "output_calls": ode_calls[n_der:],
