@@ -34,11 +34,15 @@ sys.path.insert(0, str(BENCH / "peers"))
 
 import peers  # noqa: E402
 import reference  # noqa: E402
+from flat_ladder import flat_ladder_modelica  # noqa: E402
 from rc_circuit import rc_circuit_modelica  # noqa: E402
 
 STAGES = ("parse", "elaborate", "events", "graph", "normaltree", "structure", "codegen", "gcc")
 # the issue's goals for the RC circuit, .mdl to finished simulation on this machine
 RC_GOALS = {1000: 1.0, 4000: 4.0, 9000: 8.0}
+# the flat RC ladder the issue measured the peers on, and its figures (compile + simulate s)
+FLAT_N = 5000
+FLAT_ISSUE = {"rumoca": "10 + 3", "pymoca": "18 + 3", "modelica": "3 + 6"}
 # published totals (model build + simulate), 128-thread EPYC, for comparison
 PUBLISHED = {1000: "OpenModelica 76.6 s, ModelingToolkit 122 s, JuliaSimCompiler 4.2 s",
              4000: "OpenModelica 381.6 s, ModelingToolkit 1818 s, JuliaSimCompiler 38.3 s",
@@ -140,6 +144,32 @@ def measure_mdlc(name: str, n: int, folder: Path, opt: str = "1", timeout: float
     except subprocess.TimeoutExpired:
         run.error = f"timed out after {timeout:.0f} s"
     return run
+
+
+def measure_flat(n: int, folder: Path, timeout: float = 300) -> tuple[Run, float]:
+    """mdlc on the flat ladder, the same text and output grid as the peers get:
+    (the run, v1 at the end)."""
+    run = Run("FlatLadder", n)
+    model = folder / "FlatLadder.mdl"
+    model.write_text(flat_ladder_modelica(n))
+    exe = folder / "FlatLadder"
+    try:
+        rc, _, err, run.build_wall, run.compiler_rss_mb = run_measured(
+            [sys.executable, "-m", "mdlc", "build", str(model), "-o", str(exe), "--timings",
+             "--no-cache"], timeout, env=mdlc_env())
+        if rc != 0:
+            run.error = err.strip().splitlines()[-1][:160] if err.strip() else f"exit {rc}"
+            return run, float("nan")
+        rc, _, err, run.sim_wall, run.sim_rss_mb = run_measured(
+            [str(exe), "--quiet", "--stop-time", "10", "--interval", "0.01", "--output",
+             str(folder / "out.csv")], timeout)
+        if rc != 0:
+            run.error = "simulation failed: " + (err.strip().splitlines() or ["?"])[-1][:120]
+            return run, float("nan")
+    except subprocess.TimeoutExpired:
+        run.error = f"timed out after {timeout:.0f} s"
+        return run, float("nan")
+    return run, final_value(folder / "out.csv", "v1")
 
 
 def _cpu_time(stats: str) -> float:
@@ -275,6 +305,20 @@ def main() -> None:
                     if not res.ok:
                         failed_at[peer] = n
                     say(f"peer {peer} N={n}: {res.cell()}")
+        # --- the flat ladder: mdlc and every peer on one text
+        flat_dir = tmp / "flat"
+        flat_dir.mkdir()
+        flat_n = 500 if args.quick else FLAT_N
+        flat_run, flat_final = measure_flat(flat_n, flat_dir)
+        say(f"mdlc FlatLadder N={flat_n}: {flat_run.error or f'total {flat_run.total:.2f} s'}")
+        flat_peers: dict[str, peers.PeerResult] = {}
+        if not args.no_peers:
+            (flat_dir / "FlatLadder.mo").write_text(flat_ladder_modelica(flat_n))
+            for peer in peers.PEERS:
+                flat_peers[peer] = peers.run(peer, flat_dir / "FlatLadder.mo", "FlatLadder",
+                                             10.0, 1001, "v1", cache,
+                                             timeout=peers.TIMEOUT)
+                say(f"peer {peer} FlatLadder N={flat_n}: {flat_peers[peer].cell()}")
     elapsed = time.perf_counter() - t_start
 
     # ------------------------------------------------------------ the document
@@ -298,6 +342,25 @@ def main() -> None:
     out += ["", "Peer cells: compile s + simulate s, from the peer's own Python API, in its own "
             f"virtualenv, timeout {peers.TIMEOUT:.0f} s per run; the Modelica text for them is "
             "`bench/peers/rc_circuit.py` (self-contained classes, N explicit sections).", ""]
+    out += [f"## A flat RC ladder, N = {flat_n}", "",
+            "The kind of model the peers' figures in the issue were measured on: "
+            "`bench/peers/flat_ladder.py` writes N scalar equations "
+            "`C*der(vk) = (v(k-1) - vk)/R - (vk - v(k+1))/R` (1 ohm, 1 mF, a 10 Hz sine at the "
+            "first node) with no classes or connections; every compiler gets the same text and "
+            "the same output grid (0 to 10 s, 1001 points). Cells: compile s + simulate s, wall; "
+            "v1(10) shows that they computed the same thing.", "",
+            "| compiler | compile + simulate s | v1(10) | the issue's figure |", "|---|---|---|---|"]
+    if flat_run.error:
+        out.append(f"| mdlc | {flat_run.error} | | |")
+    else:
+        out.append(f"| mdlc | **{flat_run.build_wall:.1f} + {flat_run.sim_wall:.1f} = "
+                   f"{flat_run.total:.1f}** | {flat_final:.6g} | |")
+    for peer in peers.PEERS:
+        res = flat_peers.get(peer)
+        cell = res.cell() if res is not None else "not run"
+        check = f"{res.check:.6g}" if res is not None and res.ok else ""
+        out.append(f"| {peer} | {cell} | {check} | {FLAT_ISSUE[peer]} |")
+    out.append("")
     out += ["## Compile time per stage, memory", "",
             "Seconds per stage from `mdlc build --timings`; build = whole `mdlc build` process "
             "(Python start-up included), sim = simulator wall time (CSV written); "
