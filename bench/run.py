@@ -192,14 +192,26 @@ def median_sim_cpu(exe: Path, repeats: int, folder: Path) -> float:
     return statistics.median(times)
 
 
-def build_handwritten(n: int, folder: Path) -> Path:
+def build_handwritten(source: str, size_macro: str, n: int, folder: Path) -> Path:
+    """bench/handwritten/<source> for size n (-D<size_macro>=n), linked against the runtime."""
     from mdlc.build import WARNINGS, runtime_library
     lib, include = runtime_library()
     exe = folder / f"handwritten{n}"
-    subprocess.run(["gcc", *WARNINGS, "-O2", f"-DRC_N={n}", "-I", str(include),
-                    str(BENCH / "handwritten" / "rc_circuit.c"), str(lib), "-lm", "-o", str(exe)],
+    subprocess.run(["gcc", *WARNINGS, "-O2", f"-D{size_macro}={n}", "-I", str(include),
+                    str(BENCH / "handwritten" / source), str(lib), "-lm", "-o", str(exe)],
                    check=True)
     return exe
+
+
+@dataclass
+class SpeedTable:
+    """One model's simulation-speed table: the generated simulator and the references."""
+    model: str
+    n: int
+    problem: reference.Problem
+    gen_cpu: float
+    gen_final: float  # the problem's checked state at the stop time
+    rows: list[tuple[str, float, float, str]] = field(default_factory=list)  # (integrator, s, final, goal)
 
 
 def final_value(csv: Path, column: str) -> float:
@@ -269,22 +281,33 @@ def main() -> None:
                 say(f"mdlc {name} N={n}: {r.error or f'total {r.total:.2f} s'} {r.stages}")
                 runs.append(r)
         rc_runs = {r.n: r for r in runs if r.model == "RCCircuit" and not r.error}
-        # --- simulation speed against the references (RC circuit)
-        ratios = []
-        folder = tmp / f"RCCircuit{ratio_n}"
-        gen_exe = folder / f"RCCircuit{ratio_n}"
-        if gen_exe.is_file():
-            hw = build_handwritten(ratio_n, folder)
-            gen_cpu = median_sim_cpu(gen_exe, repeats, folder)
-            gen_final = final_value(folder / "r.csv", f"C[{ratio_n}].v")
+        # --- simulation speed against the references, at one size per model
+        speed_models = [("RCCircuit", ratio_n, "rc_circuit.c", "RC_N"),
+                        ("MassSpringChain", 1000, "mass_spring_chain.c", "MSC_N"),
+                        ("ThermalGrid", 30, "thermal_grid.c", "GRID_N"),
+                        ("GearTrain", 100, "gear_train.c", "GEAR_N")]
+        speed: list[SpeedTable] = []
+        for name, n, source, size_macro in speed_models:
+            folder = tmp / f"{name}{n}"
+            gen_exe = folder / f"{name}{n}"
+            if not gen_exe.is_file():
+                say(f"ratios {name} N={n}: no generated simulator (build failed or size not run)")
+                continue
+            problem = reference.PROBLEMS[name](n)
+            table = SpeedTable(name, n, problem, median_sim_cpu(gen_exe, repeats, folder),
+                               final_value(folder / "r.csv", problem.check_name))
+            hw = build_handwritten(source, size_macro, n, folder)
             hw_cpu = median_sim_cpu(hw, repeats, folder)
-            hw_final = final_value(folder / "r.csv", f"C[{ratio_n}].v")
-            sp = [reference.run_scipy(ratio_n) for _ in range(max(1, repeats // 2))]
-            ca = [reference.run_casadi(ratio_n) for _ in range(repeats)]
-            ratios = [("hand-written C RHS, same runtime", hw_cpu, hw_final, "within 1.3x"),
-                      ("scipy solve_ivp BDF, numpy RHS + sparse Jacobian", statistics.median(t for t, _ in sp), sp[0][1], ">= 30x faster"),
-                      ("casadi cvodes (csparse), same equations", statistics.median(t for t, _ in ca), ca[0][1], "faster")]
-            say(f"ratios: generated {gen_cpu:.4f} s; " + "; ".join(f"{a} {t:.4f} s" for a, t, _, _ in ratios))
+            sp_time, sp_final = reference.run_scipy(problem, max(1, repeats // 2))
+            ca_time, ca_final = reference.run_casadi(problem, repeats)
+            table.rows = [("hand-written C RHS, same runtime", hw_cpu,
+                           final_value(folder / "r.csv", problem.check_name), "within 1.3x"),
+                          ("scipy solve_ivp BDF, numpy RHS + sparse Jacobian", sp_time, sp_final,
+                           ">= 30x faster"),
+                          ("casadi cvodes (csparse), same equations", ca_time, ca_final, "faster")]
+            speed.append(table)
+            say(f"ratios {name} N={n}: generated {table.gen_cpu:.4f} s; "
+                + "; ".join(f"{what} {t:.4f} s" for what, t, _, _ in table.rows))
         # --- peers
         peer_rows: dict[int, dict[str, str]] = {}
         if not args.no_peers:
@@ -378,15 +401,23 @@ def main() -> None:
                 out.append(f"| {s} | {fmt(exponent(a.stages[s], b.stages[s], n1, n2))} |")
         out.append(f"| build (total) | {fmt(exponent(a.build_wall, b.build_wall, n1, n2))} |")
         out.append(f"| simulator RSS | {fmt(exponent(a.sim_rss_mb, b.sim_rss_mb, n1, n2))} |")
-    if ratios:
-        out += ["", f"## Simulation speed, RC circuit N = {ratio_n}", "",
+    if speed:
+        out += ["", "## Simulation speed", "",
                 "CPU time of initialization + integration (output excluded: the simulator's "
-                f"`--stats`), median of {repeats} runs; references: integration time only.", "",
-                "| integrator | seconds | x_N(10) | generated is ... x faster | goal |",
-                "|---|---|---|---|---|",
-                f"| mdlc generated simulator | {gen_cpu:.4f} | {gen_final:.6g} | 1 | |"]
-        for what, t, final, goal in ratios:
-            out.append(f"| {what} | {t:.4f} | {final:.6g} | {t / gen_cpu:.2f} | {goal} |")
+                f"`--stats`), median of {repeats} runs (scipy: {max(1, repeats // 2)}); references: "
+                "integration time only. Every integrator uses the model's experiment annotation "
+                "(stop time, output grid) and tolerance 1e-6. The references are the model's "
+                "equations written by hand (`bench/handwritten/`, `bench/reference.py`); the final "
+                "value of one state shows that they integrate the same equations."]
+        for table in speed:
+            p = table.problem
+            out += ["", f"### {table.model}, N = {table.n}: {len(p.x0)} states, 0 to {p.stop:g} s, "
+                    f"{p.points} output points", "",
+                    f"| integrator | seconds | {p.check_name}({p.stop:g}) | generated is ... x faster | goal |",
+                    "|---|---|---|---|---|",
+                    f"| mdlc generated simulator | {table.gen_cpu:.4f} | {table.gen_final:.6g} | 1 | |"]
+            for what, t, final, goal in table.rows:
+                out.append(f"| {what} | {t:.4f} | {final:.6g} | {t / table.gen_cpu:.2f} | {goal} |")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text("\n".join(out) + "\n")
     print(f"wrote {args.out} ({elapsed:.0f} s)")
