@@ -151,7 +151,7 @@ def _connector_equations(g: SystemGraph, in_tree: list[bool],
                     fx.sub(potential[node], across)
                 stack.append(other)
 
-    referenced = {v.name for eq in flat.equations for v in fx.variables(fx.sub(eq.lhs, eq.rhs))}
+    referenced: set[str] | None = None  # the names the model's equations use, when needed
     own_edges: dict[str, list[int]] = {}  # component -> its edges
     edges_at: dict[int, list[int]] = {}  # node -> edges (for composite components' ports)
     for k, ge in enumerate(g.edges):
@@ -167,11 +167,14 @@ def _connector_equations(g: SystemGraph, in_tree: list[bool],
         if node in potential:
             value = potential[node] if rep == name else fx.Var(f"{rep}.{term.domain.across}")
             out.append(Equation(fx.Var(across), value, "connector", name, term.span))
-        elif across in referenced:
-            raise MdlcError(f"'{across}' is used, but the potential of its node is undefined: "
-                            f"nothing connects it to the {term.domain.name} reference "
-                            f"(add a ground/fixed element)", term.span)
         else:
+            if referenced is None:
+                referenced = {v.name for eq in flat.equations
+                              for v in fx.variables(fx.sub(eq.lhs, eq.rhs))}
+            if across in referenced:
+                raise MdlcError(f"'{across}' is used, but the potential of its node is undefined: "
+                                f"nothing connects it to the {term.domain.name} reference "
+                                f"(add a ground/fixed element)", term.span)
             variables.pop(across, None)
         # flow into the component at this terminal: its own edges at the terminal, or for
         # a composite component, the edges of its parts at the merged node

@@ -71,12 +71,15 @@ def causalize(eqs: Equations) -> CausalModel:
     if info is not None and init_params:
         _check_samples(info, set(init_params))
     _check_when_assigned(eqs.equations, when_assigned, params)
-    equations, aliases = _eliminate_aliases(eqs.equations, variables, params, eqs.state_priority)
-    _check_unknown_names(equations, variables)
+    # every step below reads the variables of each equation: eq_keys[e], one walk
+    # of each equation (alias elimination and index reduction add theirs)
+    equations, eq_keys, aliases = _eliminate_aliases(eqs.equations, variables, params,
+                                                     eqs.state_priority)
+    _check_unknown_names(equations, eq_keys, variables)
 
     # ---- index reduction
     ix = _Indexed([], {})
-    eq_to_vars = [_incidence(e, ix, params) for e in equations]
+    eq_to_vars = [_incidence(keys, ix, params) for keys in eq_keys]
     for name, der in list(ix.keys):
         for k in range(der):
             ix.of(name, k)  # every lower order exists as a variable
@@ -94,9 +97,11 @@ def causalize(eqs: Equations) -> CausalModel:
             name, der = keys[i]
             keys[j] = (name, der + 1)
     all_eqs = list(equations)
+    all_keys = list(eq_keys)
     for e in range(len(equations), len(pres.eq_to_vars)):
-        src = all_eqs[pres.differentiated_from[e]]
-        all_eqs.append(_differentiate(src, params))
+        derived = _differentiate(all_eqs[pres.differentiated_from[e]], params)
+        all_eqs.append(derived)
+        all_keys.append(_variable_keys(derived))
     # a second (or higher) derivative is always the preferred dummy: a model written in
     # first-order form (w = der(phi), J*der(w) = tau) then keeps w, not der(phi), as
     # the state when a constraint on phi is differentiated twice (inertias joined by
@@ -111,8 +116,7 @@ def causalize(eqs: Equations) -> CausalModel:
     dummies = set(dummy_derivatives(pres, len(equations), priority))
 
     # ---- states and unknowns
-    present = {(v.name, v.der) for e in all_eqs for v in fx.variables(fx.sub(e.lhs, e.rhs))
-               if v.name not in params}
+    present = {key for keys in all_keys for key in keys if key[0] not in params}
     # every continuous variable is an unknown, even one no equation mentions (and
     # so is a discrete one that no when-clause assigns)
     present |= {(n, 0) for n, v in variables.items()
@@ -132,34 +136,24 @@ def causalize(eqs: Equations) -> CausalModel:
     states = {n for n, _ in state_keys}
     state_set = set(state_keys)
     unknowns = sorted((k for k in present if k not in state_set), key=order)
-    blocks = _sort(all_eqs, unknowns, params, variables, "the model")
+    blocks = _sort(all_eqs, all_keys, unknowns, "the model")
 
     # ---- outputs: states, their derivatives, then everything else; aliases last
     outputs: list[tuple[fx.Var, FlatVariable]] = []
     seen = set()
-
-    def emit(name: str, der: int) -> None:
-        if (name, der) in seen:
-            return
-        seen.add((name, der))
-        outputs.append((fx.Var(name, der), variables[name]))
-    for name, der in state_keys:
-        emit(name, der)
-    for name, der in state_keys:
-        emit(name, der + 1)
-    for name, der in unknowns:
-        emit(name, der)
-    for name in init_params:
-        emit(name, 0)
-    for name in when_assigned:
-        emit(name, 0)
-    alias_blocks = []
+    for key in (state_keys + [(n, d + 1) for n, d in state_keys] + unknowns
+                + [(n, 0) for n in init_params] + [(n, 0) for n in when_assigned]):
+        if key not in seen:
+            seen.add(key)
+            outputs.append((fx.Var(*key), variables[key[0]]))
     for alias, (sign, rep) in aliases.items():
-        value = fx.Var(rep) if sign > 0 else fx.neg(fx.Var(rep))
-        emit(alias, 0)
-        alias_blocks.append(Block((fx.Var(alias),), (Equation(fx.Var(alias), value, "alias",
-                                                              "alias", None),), value, True))
-    blocks += alias_blocks
+        value = fx.Var(rep) if sign > 0 else fx.Neg(fx.Var(rep))
+        target = fx.Var(alias)
+        if (alias, 0) not in seen:
+            seen.add((alias, 0))
+            outputs.append((target, variables[alias]))
+        blocks.append(Block((target,), (Equation(target, value, "alias", "alias", None),),
+                            value, True))
 
     state_list = [State(name, _start(variables[name]), bool(variables[name].fixed)) if der == 0
                   else State(name, fx.ZERO, False, der)  # der(x) has no start attribute
@@ -179,8 +173,8 @@ def causalize(eqs: Equations) -> CausalModel:
     dependent = sorted({n for n, d in present if d == 0 and (n, 0) not in state_set
                         and n in variables and ((n, 1) in present or variables[n].fixed)},
                        key=lambda n: pos.get(n, len(pos)))
-    _initialization(model, eqs, all_eqs, unknowns, dependent, params, variables, aliases,
-                    init_params)
+    _initialization(model, eqs, all_eqs, all_keys, unknowns, dependent, params, variables,
+                    aliases, init_params)
     return model
 
 
@@ -204,16 +198,18 @@ def _check_when_assigned(equations: list[Equation], when_assigned: list[str],
     an equation whose every variable is known (`d = 2*k` with d when-assigned)
     has no unknown left to determine, the model is over-determined."""
     assigned = set(when_assigned)
+    if not assigned:
+        return
     for eq in equations:
-        names = fx.variables(fx.sub(eq.lhs, eq.rhs))
-        mine = sorted(v.name for v in names if v.name in assigned)
+        keys = _variable_keys(eq)
+        mine = sorted(name for name, _ in keys if name in assigned)
         if not mine:
             continue
-        derivative = next((v.name for v in names if v.name in assigned and v.der), None)
+        derivative = next((name for name, der in keys if name in assigned and der), None)
         if derivative is not None:
             raise MdlcError(f"der({derivative}): {derivative} is a discrete variable (assigned "
                             "in a when-clause), it has no derivative", eq.span)
-        if all(v.name in known for v in names):
+        if all(name in known for name, _ in keys):
             raise MdlcError(f"{mine[0]} is assigned in a when-clause and also defined by this "
                             "equation: the model is over-determined", eq.span,
                             notes=(_describe(eq),))
@@ -328,26 +324,34 @@ def _selection_priorities(equations: list[Equation], constraints: list[int],
         for name in names:
             if name not in out:
                 out[name] = DEFAULT_PRIORITY + 2 if name == best else DEFAULT_PRIORITY - 1
-    out = _derivative_priorities(equations, out)
+    pairs = _derivative_pairs(equations)
+    out = _derivative_priorities(pairs, out)
     for name, fv in variables.items():
         if name not in out and fv.variability == "continuous" and fv.fixed:
             out[name] = DEFAULT_PRIORITY - 1
-    return _derivative_priorities(equations, out)
+    return _derivative_priorities(pairs, out)
 
 
-def _derivative_priorities(equations: list[Equation], priority: dict[str, int]) -> dict[str, int]:
-    """The normal tree's state priorities, extended along `v = der(s)` equations: v
-    (a velocity, an angular velocity) is a state exactly when s is, so it gets s's
-    priority unless it has its own."""
-    out = dict(priority)
+def _derivative_pairs(equations: list[Equation]) -> list[tuple[str, str]]:
+    """(v, s) for every equation `v = der(s)` (either way round)."""
     pairs = []
     for e in equations:
         lhs, rhs = e.lhs, e.rhs
-        if isinstance(lhs, fx.Var) and lhs.der == 1 and isinstance(rhs, fx.Var):
+        if type(lhs) is not fx.Var or type(rhs) is not fx.Var:
+            continue
+        if lhs.der == 1:
             lhs, rhs = rhs, lhs
-        if isinstance(lhs, fx.Var) and lhs.der == 0 and isinstance(rhs, fx.Var) and \
-                rhs.der == 1 and lhs.name != rhs.name:
+        if lhs.der == 0 and rhs.der == 1 and lhs.name != rhs.name:
             pairs.append((lhs.name, rhs.name))
+    return pairs
+
+
+def _derivative_priorities(pairs: list[tuple[str, str]],
+                           priority: dict[str, int]) -> dict[str, int]:
+    """The normal tree's state priorities, extended along `v = der(s)` equations
+    (`pairs`): v (a velocity, an angular velocity) is a state exactly when s is,
+    so it gets s's priority unless it has its own."""
+    out = dict(priority)
     changed = True
     while changed:  # chains: a = der(v), v = der(s)
         changed = False
@@ -362,7 +366,10 @@ def _derivative_priorities(equations: list[Equation], priority: dict[str, int]) 
 
 def _eliminate_aliases(equations: list[Equation], variables: dict[str, FlatVariable],
                        params: set[str], priority: dict[str, int]
-                       ) -> tuple[list[Equation], dict[str, tuple[int, str]]]:
+                       ) -> tuple[list[Equation], list[set[tuple[str, int]]],
+                                  dict[str, tuple[int, str]]]:
+    """The equations without the aliases `a = b`, `a = -b` (each alias replaced by
+    sign * its representative), their variable keys, and alias -> (sign, rep)."""
     parent: dict[str, tuple[int, str]] = {}  # name -> (sign, parent name)
 
     def find(name: str) -> tuple[int, str]:
@@ -407,8 +414,6 @@ def _eliminate_aliases(equations: list[Equation], variables: dict[str, FlatVaria
         elif va.fixed and not vb.fixed and va.start is not None:
             vb.start, vb.fixed = (va.start if s > 0 else fx.neg(va.start)), True
     aliases = {name: find(name) for name in parent}
-    if not aliases:
-        return kept, {}
 
     def replace(v: fx.Var) -> fx.Expr | None:
         if v.name not in aliases:
@@ -416,21 +421,30 @@ def _eliminate_aliases(equations: list[Equation], variables: dict[str, FlatVaria
         s, rep = aliases[v.name]
         new = fx.Var(rep, v.der)
         return new if s > 0 else fx.Neg(new)
-    out = [Equation(fx.substitute(e.lhs, replace), fx.substitute(e.rhs, replace), e.kind,
-                    e.origin, e.span) for e in kept]
-    return out, aliases
+    out, out_keys = [], []
+    for e in kept:
+        keys = _variable_keys(e)
+        for name, _ in keys:
+            if name in aliases:  # substitute: the variables of e are its keys renamed
+                e = Equation(fx.substitute(e.lhs, replace), fx.substitute(e.rhs, replace),
+                             e.kind, e.origin, e.span)
+                keys = {(aliases[n][1], der) if n in aliases else (n, der) for n, der in keys}
+                break
+        out.append(e)
+        out_keys.append(keys)
+    return out, out_keys, aliases
 
 
 def _alias_pair(eq: Equation, params: set[str], variables) -> tuple[int, str, str] | None:
     lhs, rhs = eq.lhs, eq.rhs
-    if lhs == fx.ZERO and isinstance(rhs, fx.BinOp) and rhs.op in "+-":
+    if type(lhs) is fx.Num and lhs.value == 0.0 and type(rhs) is fx.BinOp and rhs.op in "+-":
         lhs, rhs = rhs.left, (rhs.right if rhs.op == "-" else fx.Neg(rhs.right))
     sign = 1
-    if isinstance(rhs, fx.Neg):
+    if type(rhs) is fx.Neg:
         sign, rhs = -1, rhs.operand
-    if isinstance(lhs, fx.Neg):
+    if type(lhs) is fx.Neg:
         sign, lhs = -sign, lhs.operand
-    if not (isinstance(lhs, fx.Var) and isinstance(rhs, fx.Var)):
+    if type(lhs) is not fx.Var or type(rhs) is not fx.Var:
         return None
     if lhs.der or rhs.der or lhs.name == rhs.name or lhs.name in params or rhs.name in params:
         return None
@@ -441,53 +455,136 @@ def _alias_pair(eq: Equation, params: set[str], variables) -> tuple[int, str, st
 
 # ============================================================ sorting
 
-def _incidence(eq: Equation, ix: _Indexed, params: set[str]) -> list[int]:
+def _variable_keys(eq: Equation) -> set[tuple[str, int]]:
+    """(name, der) of every variable of eq (of lhs - rhs), in one walk. Tuples,
+    not Vars: they hash in C, the Var dataclass's __hash__ is Python code."""
+    out = set()
+    stack = [eq.lhs, eq.rhs]
+    pop, push, add = stack.pop, stack.append, out.add
+    while stack:
+        n = pop()
+        t = type(n)
+        if t is fx.Var:
+            add((n.name, n.der))  # type: ignore[union-attr]
+        elif t is fx.BinOp:
+            push(n.left)  # type: ignore[union-attr]
+            push(n.right)  # type: ignore[union-attr]
+        elif t is fx.Neg:
+            push(n.operand)  # type: ignore[union-attr]
+        elif t is not fx.Num:
+            stack.extend(fx.children(n))
+    return out
+
+
+def _incidence(keys: set[tuple[str, int]], ix: _Indexed, params: set[str]) -> list[int]:
     # variables are numbered in a fixed order (not a set's hash order), so that the
     # tie-breaks of index reduction, and so the chosen states, are the same every run
-    names = sorted(fx.variables(fx.sub(eq.lhs, eq.rhs)), key=lambda v: (v.name, v.der))
-    return sorted({ix.of(v.name, v.der) for v in names if v.name not in params})
+    index = ix.index
+    out = []
+    for key in sorted(keys):
+        if key[0] in params:
+            continue
+        var = index.get(key)
+        if var is None:
+            var = index[key] = len(ix.keys)
+            ix.keys.append(key)
+        out.append(var)
+    out.sort()
+    return out
 
 
-def _sort(equations: list[Equation], unknowns: list[tuple[str, int]], params: set[str],
-          variables: dict[str, FlatVariable], what: str) -> list[Block]:
+def _sort(equations: list[Equation], eq_keys: list[set[tuple[str, int]]],
+          unknowns: list[tuple[str, int]], what: str) -> list[Block]:
     col = {k: j for j, k in enumerate(unknowns)}
-    eq_to_vars = [sorted({col[(v.name, v.der)] for v in fx.variables(fx.sub(e.lhs, e.rhs))
-                          if (v.name, v.der) in col}) for e in equations]
+    eq_to_vars = [sorted([j for j in map(col.get, keys) if j is not None]) for keys in eq_keys]
     eq_to_var, var_to_eq = maximum_matching(eq_to_vars, len(unknowns))
     if len(equations) != len(unknowns) or min(eq_to_var, default=0) < 0:
         bad_eqs, bad_vars = unmatched_report(eq_to_vars, eq_to_var, var_to_eq)
         raise _matching_error(equations, unknowns, bad_eqs, bad_vars, what)
     blocks = []
     for members in block_lower_triangular(eq_to_vars, eq_to_var):
-        beqs = tuple(equations[e] for e in members)
-        bvars = tuple(fx.Var(*unknowns[eq_to_var[e]]) for e in members)
-        if len(members) == 1:
-            sol = solve_linear(fx.sub(beqs[0].lhs, beqs[0].rhs), bvars[0])
-            blocks.append(Block(bvars, beqs, sol, sol is not None))
+        if len(members) == 1:  # most blocks: one equation, one unknown
+            eq = equations[members[0]]
+            unknown = fx.Var(*unknowns[eq_to_var[members[0]]])
+            sol = solve_linear(fx.sub(eq.lhs, eq.rhs), unknown)
+            blocks.append(Block((unknown,), (eq,), sol, sol is not None))
         else:
-            unknown_set = set(bvars)
-            linear = all(_linear_in(fx.sub(e.lhs, e.rhs), v, unknown_set)
-                         for e in beqs for v in bvars)
+            beqs = tuple(equations[e] for e in members)
+            bvars = tuple(fx.Var(*unknowns[eq_to_var[e]]) for e in members)
+            linear = _block_is_linear(beqs, [eq_keys[e] for e in members], bvars)
             blocks.append(Block(bvars, beqs, None, linear))
     return blocks
+
+
+def _block_is_linear(equations: tuple[Equation, ...], eq_keys: list[set[tuple[str, int]]],
+                     unknowns: tuple[fx.Var, ...]) -> bool:
+    """Every equation is linear in every unknown, with coefficients free of the
+    unknowns (_linear_in). An equation is trivially linear in the unknowns it
+    does not contain, and most are linear by their shape: a k-unknown loop costs
+    about one walk of each equation, not k."""
+    unknown_set = set(unknowns)
+    unknown_of = {(u.name, u.der): u for u in unknowns}
+    for eq, keys in zip(equations, eq_keys):
+        residual = fx.sub(eq.lhs, eq.rhs)
+        if _linear_by_shape(residual, unknown_set)[1]:
+            continue
+        for key in keys:
+            u = unknown_of.get(key)
+            if u is not None and not _linear_in(residual, u, unknown_set):
+                return False
+    return True
+
+
+def _linear_by_shape(e: fx.Expr, unknowns: set[fx.Var]) -> tuple[bool, bool]:
+    """(e contains an unknown, e is linear in each unknown with coefficients free
+    of them by its shape alone: sums of unknown-free terms, unknowns, and their
+    products with, or quotients by, unknown-free factors). When the second is
+    True, _linear_in(e, u, unknowns) holds for every u; when False, it may
+    still hold (0*u*u): the caller asks _linear_in."""
+    t = type(e)
+    if t is fx.Var:
+        return e in unknowns, True
+    if t is fx.Num or t is fx.Time:
+        return False, True
+    if t is fx.Neg:
+        return _linear_by_shape(e.operand, unknowns)  # type: ignore[union-attr]
+    if t is fx.BinOp and e.op in "+-*/":  # type: ignore[union-attr]
+        has_left, left = _linear_by_shape(e.left, unknowns)  # type: ignore[union-attr]
+        has_right, right = _linear_by_shape(e.right, unknowns)  # type: ignore[union-attr]
+        op = e.op  # type: ignore[union-attr]
+        if op in "+-":
+            linear = left and right
+        elif op == "*":
+            linear = (left and not has_right) or (right and not has_left)
+        else:
+            linear = left and not has_right
+        return has_left or has_right, linear
+    has = not unknowns.isdisjoint(fx.variables(e))
+    return has, not has
 
 
 # ============================================================ symbolic solving
 
 def linear_coefficients(e: fx.Expr, u: fx.Var) -> tuple[fx.Expr, fx.Expr] | None:
     """(a, b) with e == a*u + b when e is linear in u, else None."""
+    # a hot path (every scalar block): type tests and _is_zero instead of the
+    # dataclasses' __eq__, which are Python calls
     t = type(e)
-    if e == u:
-        return fx.ONE, fx.ZERO
-    if t is fx.Num or t is fx.Var or t is fx.Time:
+    if t is fx.Var:
+        if e.name == u.name and e.der == u.der:  # type: ignore[union-attr]
+            return fx.ONE, fx.ZERO
+        return fx.ZERO, e
+    if t is fx.Num or t is fx.Time:
         return fx.ZERO, e
     if t is fx.Neg:
         r = linear_coefficients(e.operand, u)  # type: ignore[union-attr]
         return None if r is None else (fx.neg(r[0]), fx.neg(r[1]))
     if t is fx.BinOp and e.op in "+-*/":  # type: ignore[union-attr]
         left = linear_coefficients(e.left, u)  # type: ignore[union-attr]
+        if left is None:
+            return None
         right = linear_coefficients(e.right, u)  # type: ignore[union-attr]
-        if left is None or right is None:
+        if right is None:
             return None
         (a1, b1), (a2, b2) = left, right
         op = e.op  # type: ignore[union-attr]
@@ -496,15 +593,20 @@ def linear_coefficients(e: fx.Expr, u: fx.Var) -> tuple[fx.Expr, fx.Expr] | None
         if op == "-":
             return fx.sub(a1, a2), fx.sub(b1, b2)
         if op == "*":
-            if a1 == fx.ZERO:
+            if _is_zero(a1):
                 return fx.mul(b1, a2), fx.mul(b1, b2)
-            if a2 == fx.ZERO:
+            if _is_zero(a2):
                 return fx.mul(a1, b2), fx.mul(b1, b2)
             return None
-        if a2 == fx.ZERO:
-            return (fx.ZERO if a1 == fx.ZERO else fx.BinOp("/", a1, b2)), fx.BinOp("/", b1, b2)
+        if _is_zero(a2):
+            return (fx.ZERO if _is_zero(a1) else fx.BinOp("/", a1, b2)), fx.BinOp("/", b1, b2)
         return None
     return (fx.ZERO, e) if u not in fx.variables(e) else None
+
+
+def _is_zero(e: fx.Expr) -> bool:
+    """e == ZERO (also Num(-0.0)), without the dataclass comparison."""
+    return type(e) is fx.Num and e.value == 0.0  # type: ignore[union-attr]
 
 
 def solve_linear(e: fx.Expr, u: fx.Var) -> fx.Expr | None:
@@ -514,12 +616,13 @@ def solve_linear(e: fx.Expr, u: fx.Var) -> fx.Expr | None:
     if coeffs is None:
         return None
     a, b = coeffs
-    if a == fx.ZERO:
-        return None
-    if a == fx.ONE:
-        return fx.neg(b)
-    if a == fx.Num(-1.0):
-        return b
+    if type(a) is fx.Num:
+        if a.value == 0.0:  # type: ignore[union-attr]
+            return None
+        if a.value == 1.0:  # type: ignore[union-attr]
+            return fx.neg(b)
+        if a.value == -1.0:  # type: ignore[union-attr]
+            return b
     return fx.BinOp("/", fx.neg(b), a)
 
 
@@ -538,7 +641,8 @@ def _differentiate(eq: Equation, params: set[str]) -> Equation:
 # ============================================================ initialization
 
 def _initialization(model: CausalModel, eqs: Equations, ode_eqs: list[Equation],
-                    unknowns: list[tuple[str, int]], dependent: list[str], params: set[str],
+                    ode_keys: list[set[tuple[str, int]]], unknowns: list[tuple[str, int]],
+                    dependent: list[str], params: set[str],
                     variables: dict[str, FlatVariable], aliases,
                     init_params: list[str]) -> None:
     """The initial problem at the start time: the ODE's equations, the initial
@@ -594,13 +698,10 @@ def _initialization(model: CausalModel, eqs: Equations, ode_eqs: list[Equation],
     model.hidden += [(fx.Var(n, d), dataclasses.replace(variables[n], hidden=True))
                      for n, d in derived_keys]
     all_eqs = ode_eqs + init + extra
+    all_keys = ode_keys + [_variable_keys(e) for e in init + extra]
     cols = unknowns + param_keys + derived_keys + candidates
     col = {k: j for j, k in enumerate(cols)}
-
-    def incidence(eq_list: list[Equation]) -> list[list[int]]:
-        return [sorted({col[(v.name, v.der)] for v in fx.variables(fx.sub(e.lhs, e.rhs))
-                        if (v.name, v.der) in col}) for e in eq_list]
-    eq_to_vars = incidence(all_eqs)
+    eq_to_vars = [sorted([j for j in map(col.get, keys) if j is not None]) for keys in all_keys]
     n_hard = len(ode_eqs) + len(init)
     if extra:
         # keep every ODE and initial equation; drop the fixed start values that do not fit
@@ -626,6 +727,7 @@ def _initialization(model: CausalModel, eqs: Equations, ode_eqs: list[Equation],
         if dropped:
             keep = [e for e in range(len(all_eqs)) if e not in set(dropped)]
             all_eqs = [all_eqs[e] for e in keep]
+            all_keys = [all_keys[e] for e in keep]
             eq_to_vars = [eq_to_vars[e] for e in keep]
         if len(all_eqs) == len(ode_eqs):
             return
@@ -643,8 +745,8 @@ def _initialization(model: CausalModel, eqs: Equations, ode_eqs: list[Equation],
     _check_determined(free, matched, variables)
     _check_parameters_determined(init_params, matched, variables)
     model.initial_unknown_states = [_name(k) for k in chosen]
-    model.initial_blocks = _sort(all_eqs, unknowns + param_keys + derived_keys + chosen, params,
-                                 variables, "the initialization problem")
+    model.initial_blocks = _sort(all_eqs, all_keys, unknowns + param_keys + derived_keys + chosen,
+                                 "the initialization problem")
 
 
 def _initial_derivatives(init: list[Equation], blocks: list[Block],
@@ -712,7 +814,7 @@ def _initial_parameters(parameter_order: list[FlatVariable]) -> list[str]:
         if fv.variability != "parameter":
             continue
         reads = next((v.name for v in fx.variables(fv.binding) if v.name in found), None) \
-            if fv.binding is not None and fv.fixed is not False else None
+            if found and fv.binding is not None and fv.fixed is not False else None
         if fv.fixed is not False and reads is None:
             continue
         if fv.structural:
@@ -827,11 +929,12 @@ def _parameter_order(variables: dict[str, FlatVariable]) -> list[FlatVariable]:
 
 # ============================================================ diagnostics
 
-def _check_unknown_names(equations: list[Equation], variables: dict[str, FlatVariable]) -> None:
-    for e in equations:
-        for v in fx.variables(fx.sub(e.lhs, e.rhs)):
-            if v.name not in variables and not is_memory(v.name):
-                raise MdlcError(f"'{v.name}' is not a variable of the model", e.span)
+def _check_unknown_names(equations: list[Equation], eq_keys: list[set[tuple[str, int]]],
+                         variables: dict[str, FlatVariable]) -> None:
+    for e, keys in zip(equations, eq_keys):
+        for name, _ in keys:
+            if name not in variables and not is_memory(name):
+                raise MdlcError(f"'{name}' is not a variable of the model", e.span)
 
 
 def _describe(eq: Equation) -> str:

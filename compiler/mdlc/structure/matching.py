@@ -125,7 +125,8 @@ def _greedy_min_degree(adj: list[list[int]], eq_to_var: list[int], var_to_eq: li
     for vs in adj:
         for var in vs:
             var_degree[var] += 1
-    for eq in sorted(range(len(adj)), key=lambda e: len(adj[e])):
+    eq_degree = [len(vs) for vs in adj]
+    for eq in sorted(range(len(adj)), key=eq_degree.__getitem__):
         vs = adj[eq]
         best = -1
         best_degree = 0

@@ -24,12 +24,14 @@ colored variable gets a derivative, the colored matching is lifted to the
 derivatives, and the search restarts from the derivative of the equation.
 d/dt of equation e has incidence vars(e) + der(v) for every v in vars(e)
 (der(v) created, appended, when missing) - the chain-rule pattern.
-Before starting, the system is checked for structural nonsingularity with every
-variable and all its derivatives lumped into one "family" node: a matching of
-all equations to families must exist (the termination condition discussed by
-Pantelides 1988; a finite transversal of the signature matrix in Pryce 2001,
-"A simple structural analysis method for DAEs", BIT 41(2)). Otherwise the
-over-determined equations are raised as StructuralSingularity. A bound on the
+Before the first differentiation, the system is checked for structural
+nonsingularity with every variable and all its derivatives lumped into one
+"family" node: a matching of all equations to families must exist (the
+termination condition discussed by Pantelides 1988; a finite transversal of the
+signature matrix in Pryce 2001, "A simple structural analysis method for DAEs",
+BIT 41(2)). Otherwise the over-determined equations are raised as
+StructuralSingularity. (A system that needs no differentiation has a matching
+to highest variables, so to families: the check is skipped.) A bound on the
 passes per equation (n_eqs + n_vars + 1) is kept as a safety net; it never
 fired in 20 000 random systems that pass the family check. Iterative.
 
@@ -40,6 +42,7 @@ Comput. 14(3), structural version (see its docstring for the pendulum).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Callable
 
 from .matching import maximum_matching, preferred_matching, unmatched_report
 
@@ -175,6 +178,11 @@ class _Pantelides:
 
     def augment(self, root: int) -> tuple[bool, list[int], list[int]]:
         """AUGMENTPATH from root: (found, colored equations, colored variables)."""
+        free = self.free_var(root)
+        if free != -1:  # the usual case: root has a free variable itself
+            self.eq_to_var[root] = free
+            self.var_to_eq[free] = root
+            return True, [root], []
         self.stamp += 1
         stamp = self.stamp
         eq_to_vars, var_to_der = self.eq_to_vars, self.var_to_der
@@ -186,7 +194,6 @@ class _Pantelides:
         colored_vars: list[int] = []
         eq_stack = [root]
         var_stack: list[int] = []  # var_stack[k] leads from eq_stack[k] to eq_stack[k+1]
-        free = self.free_var(root)
         while free == -1 and eq_stack:
             eq = eq_stack[-1]
             vs = eq_to_vars[eq]
@@ -228,9 +235,12 @@ class _Pantelides:
             var_to_eq[var] = eq
         return True, colored_eqs, colored_vars
 
-    def run(self) -> None:
+    def run(self, check_families: Callable[[], None]) -> None:
+        """check_families() raises StructuralSingularity; it is called before the
+        first differentiation."""
         n_eqs0 = len(self.eq_to_vars)
         bound = n_eqs0 + len(self.var_to_der) + 1
+        checked = False
         for k in range(n_eqs0):
             eq = k
             passes = 0
@@ -238,6 +248,9 @@ class _Pantelides:
                 found, colored_eqs, colored_vars = self.augment(eq)
                 if found:
                     break
+                if not checked:
+                    check_families()
+                    checked = True
                 passes += 1
                 if passes > bound:
                     raise StructuralSingularity(_original(colored_eqs, self.differentiated_from))
@@ -268,14 +281,16 @@ def pantelides(eq_to_vars: list[list[int]], var_to_der: list[int]) -> Pantelides
             if var < 0 or var >= n_vars:
                 raise ValueError(f"equation {eq} references variable {var}, outside 0..{n_vars - 1}")
     antider = var_to_antider(var_to_der)
-    family = _var_to_family(var_to_der, antider)
-    fam_eq_to_vars = [[family[var] for var in vs] for vs in eq_to_vars]
-    f_eq_to_var, f_var_to_eq = maximum_matching(fam_eq_to_vars, n_vars)
-    if -1 in f_eq_to_var:
-        over, _ = unmatched_report(fam_eq_to_vars, f_eq_to_var, f_var_to_eq)
-        raise StructuralSingularity(over)
+
+    def check_families() -> None:
+        family = _var_to_family(var_to_der, antider)
+        fam_eq_to_vars = [[family[var] for var in vs] for vs in eq_to_vars]
+        f_eq_to_var, f_var_to_eq = maximum_matching(fam_eq_to_vars, n_vars)
+        if -1 in f_eq_to_var:
+            over, _ = unmatched_report(fam_eq_to_vars, f_eq_to_var, f_var_to_eq)
+            raise StructuralSingularity(over)
     state = _Pantelides(eq_to_vars, var_to_der)
-    state.run()
+    state.run(check_families)
     return PantelidesResult(
         eq_to_vars=state.eq_to_vars,
         var_to_der=state.var_to_der,

@@ -23,13 +23,14 @@ are exactly as many as tearing variables.
 """
 from __future__ import annotations
 
+import heapq
 from dataclasses import dataclass
 
 from ..ir import expr as fx
 from ..ir.causal import Block
 from ..ir.equations import Equation
 
-MAX_TEARING_BLOCK = 2000  # larger blocks are left whole (the greedy pass is quadratic)
+MAX_TEARING_BLOCK = 2000  # larger blocks are left whole
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,43 +52,58 @@ def tear(block: Block) -> Tearing | None:
     in_block = set(unknowns)
     residual_exprs = [fx.sub(eq.lhs, eq.rhs) for eq in block.equations]
     incidence = [{v for v in fx.variables(r) if v in in_block} for r in residual_exprs]
+    eqs_with: dict[fx.Var, list[int]] = {v: [] for v in unknowns}
+    for e, vs in enumerate(incidence):
+        for v in vs:
+            eqs_with[v].append(e)
+    # kept up to date instead of recounted: the unknowns of each equation not yet
+    # known, and the unused equations each unknown occurs in
+    n_unknown = [len(vs) for vs in incidence]
+    n_unused = {v: len(eqs_with[v]) for v in unknowns}
     known: set[fx.Var] = set()
     used = [False] * n
+    unsolvable = [False] * n  # not solvable for its last unknown
     assigned: list[tuple[fx.Var, fx.Expr]] = []
     tearing: list[fx.Var] = []
-    unsolvable: set[tuple[int, fx.Var]] = set()
+    # The greedy pass sweeps the equations in order, again and again, assigning each
+    # one left with a single unknown. The two heaps replay those sweeps: `sweep` holds
+    # the candidates after the sweep's position, `next_sweep` those before it.
+    sweep = [e for e in range(n) if n_unknown[e] == 1]
+    next_sweep: list[int] = []
+    position = -1
+
+    def make_known(v: fx.Var) -> None:
+        known.add(v)
+        for e in eqs_with[v]:
+            n_unknown[e] -= 1
+            if n_unknown[e] == 1 and not used[e]:
+                heapq.heappush(sweep if e > position else next_sweep, e)
+
     while len(known) < n:
-        progress = True
-        while progress:
-            progress = False
-            for e in range(n):
-                if used[e]:
-                    continue
-                left = incidence[e] - known
-                if len(left) != 1:
-                    continue
-                (v,) = left
-                if (e, v) in unsolvable:
-                    continue
-                sol = solve_linear(residual_exprs[e], v)
-                if sol is None:
-                    unsolvable.add((e, v))
-                    continue
-                assigned.append((v, sol))
-                known.add(v)
-                used[e] = True
-                progress = True
+        while sweep or next_sweep:
+            if not sweep:
+                sweep, next_sweep, position = next_sweep, [], -1
+            e = heapq.heappop(sweep)
+            position = e
+            if used[e] or unsolvable[e] or n_unknown[e] != 1:
+                continue
+            (v,) = incidence[e] - known
+            sol = solve_linear(residual_exprs[e], v)
+            if sol is None:
+                unsolvable[e] = True
+                continue
+            assigned.append((v, sol))
+            used[e] = True
+            for u in incidence[e]:
+                n_unused[u] -= 1
+            make_known(v)
         if len(known) == n:
             break
-        counts = {v: 0 for v in unknowns if v not in known}
-        for e in range(n):
-            if not used[e]:
-                for v in incidence[e]:
-                    if v in counts:
-                        counts[v] += 1
-        best = max(counts, key=lambda v: counts[v])  # first in block order on ties
+        # the unknown in the most unused equations (first in block order on ties)
+        best = max((v for v in unknowns if v not in known), key=n_unused.__getitem__)
         tearing.append(best)
-        known.add(best)
+        position = -1  # a new sweep from the first equation
+        make_known(best)
     residuals = tuple(block.equations[e] for e in range(n) if not used[e])
     if len(tearing) >= n or len(residuals) != len(tearing):
         return None
