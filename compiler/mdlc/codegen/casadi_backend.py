@@ -710,7 +710,7 @@ def _parameters_only(slot: int, var: Var) -> None:
                     f"variable {_var_text(var)}")
 
 
-IO_CHUNK = 2000  # outputs per bind/start kernel: keeps casadi Functions and C functions small
+IO_CHUNK = 2000  # bindings per bind kernel: keeps casadi Functions and C functions small
 
 
 def _bind_steps(model: CausalModel, index: _Index, kinds: list[str]) -> tuple[list[Step], list[int]]:
