@@ -137,10 +137,10 @@ class Connections:
         for eq in self.equations:
             if eq.kind == "signal":
                 continue
-            for v in fx.variables(fx.sub(eq.lhs, eq.rhs)):
-                o = owner(v.name)
+            for name in _names(eq):
+                o = owner(name)
                 if o and eq.origin != o and not eq.origin.startswith(o + "."):
-                    external.add(v.name)  # an equation of an enclosing model sets it
+                    external.add(name)  # an equation of an enclosing model sets it
         given = bound | external
         fed: set[str] = set()  # inputs of parts that receive a value through a connect
         for members in sets.values():
@@ -176,7 +176,7 @@ class Connections:
     def _branches(self, inst: Inst, exp: Expanded, own_equations: list[FlatEquation]) -> None:
         edges = []
         for br, scope in exp.branches:
-            ctx = Ctx(inst, scope)
+            ctx = self._ctx(inst, scope)
             across = self._branch_var(br.across, ctx)
             through = self._branch_var(br.through, ctx)
             ends = [self._branch_end(t, ctx, br) for t in (br.from_terminal, br.to_terminal)]
@@ -193,9 +193,10 @@ class Connections:
             domain = domains.pop()
             edges.append(Edge(inst.path, domain, ends[0], ends[1], across, through,
                               ElementKind.DISSIPATOR, br.span))
-        partners = _transformer_partners(edges, own_equations, self.variables)
+        incid = [_names(e) for e in own_equations]
+        partners = _transformer_partners(edges, incid, self.variables)
         for edge in edges:
-            kind = _classify(edge, edges, own_equations, self.variables)
+            kind = _classify(edge, edges, incid, self.variables)
             self.edges.append(Edge(edge.component, edge.domain, edge.from_terminal,
                                    edge.to_terminal, edge.across, edge.through, kind, edge.span,
                                    partners.get(edge.across, "")))
@@ -240,9 +241,32 @@ def _kind(t: Terminal | None) -> str:
 
 # ============================================================ edge classification
 
-def _classify(edge: Edge, edges: list[Edge], equations: list[FlatEquation],
+def _names(eq: FlatEquation) -> dict[str, bool]:
+    """The names of the variables in eq, each with whether eq has its derivative
+    der(name). A hot path: one walk by type, and no sets of Vars (their hash is a
+    Python function)."""
+    names: dict[str, bool] = {}
+    stack = [eq.lhs, eq.rhs]
+    while stack:
+        n = stack.pop()
+        t = type(n)
+        if t is fx.Var:
+            names[n.name] = names.get(n.name, False) or n.der == 1
+        elif t is fx.BinOp or t is fx.Compare or t is fx.Logic:
+            stack += (n.left, n.right)
+        elif t is fx.Neg or t is fx.Not:
+            stack.append(n.operand)
+        elif t is fx.Call:
+            stack += n.args
+        elif t is fx.If:
+            stack += (n.cond, n.then, n.orelse)
+    return names
+
+
+def _classify(edge: Edge, edges: list[Edge], incid: list[dict[str, bool]],
               variables: dict[str, FlatVariable]) -> ElementKind:
-    """The element class of an edge, from its component's own equations.
+    """The element class of an edge, from the variables of its component's own
+    equations (`incid`, one _names() per equation).
 
     A store is an edge whose across (or through) variable is differentiated.
     Otherwise: if the equations can be solved for the other unknowns when the
@@ -254,23 +278,21 @@ def _classify(edge: Edge, edges: list[Edge], equations: list[FlatEquation],
         return ElementKind.ACROSS_DRIVER  # e.g. a signal-controlled voltage source
     if variables[edge.through].causality == "input":
         return ElementKind.THROUGH_DRIVER
-    incid: list[set[fx.Var]] = [fx.variables(fx.sub(e.lhs, e.rhs)) for e in equations]
     other_edges = {n for e in edges if e is not edge for n in (e.across, e.through)}
     if _relates(edge.across, edge.through, incid, other_edges, variables):
         return ElementKind.ACROSS_STORE
     if _relates(edge.through, edge.across, incid, other_edges, variables):
         return ElementKind.THROUGH_STORE
     prefix = edge.component + "." if edge.component else ""
-    unknowns = sorted({v.name for s in incid for v in s if v.name.startswith(prefix)
-                       and variables.get(v.name) is not None
-                       and variables[v.name].variability == "continuous"
-                       and variables[v.name].causality != "input"})
+    unknowns = sorted({name for s in incid for name in s if name.startswith(prefix)
+                       and variables.get(name) is not None
+                       and variables[name].variability == "continuous"
+                       and variables[name].causality != "input"})
 
     def solvable(known: str) -> bool:
         cols = {name: k for k, name in enumerate(n for n in unknowns if n != known)}
-        rows = [[cols[v.name] for v in s if v.name in cols] for s in incid]
-        eq_to_var, _ = maximum_matching(rows, len(cols))
-        return all(m >= 0 for m in eq_to_var)
+        rows = [[cols[name] for name in s if name in cols] for s in incid]
+        return _matches_every_row(rows, len(cols))
 
     across_given, through_given = solvable(edge.across), solvable(edge.through)
     if through_given and not across_given:
@@ -280,18 +302,30 @@ def _classify(edge: Edge, edges: list[Edge], equations: list[FlatEquation],
     return ElementKind.DISSIPATOR
 
 
-def _relates(differentiated: str, target: str, incid: list[set[fx.Var]], blocked: set[str],
-             variables: dict[str, FlatVariable]) -> bool:
+def _matches_every_row(rows: list[list[int]], n_cols: int) -> bool:
+    """Can each row get its own column? A greedy pass usually shows it; only if it
+    gets stuck is a maximum matching needed."""
+    used: set[int] = set()
+    for row in rows:
+        free = next((col for col in row if col not in used), -1)
+        if free < 0:
+            eq_to_var, _ = maximum_matching(rows, n_cols)
+            return all(m >= 0 for m in eq_to_var)
+        used.add(free)
+    return True
+
+
+def _relates(differentiated: str, target: str, incid: list[dict[str, bool]],
+             blocked: set[str], variables: dict[str, FlatVariable]) -> bool:
     """Does der(differentiated) enter an equation with `target`, directly or through
     the component's internal variables? That is a store: i = C*der(v), or
     v = der(s), m*der(v) = f. A derivative that only feeds an output (a speed
     sensor's w = der(phi)) or another edge (a pump's q = D*der(phi)) is not."""
-    start = fx.Var(differentiated, 1)
-    todo = [k for k, s in enumerate(incid) if start in s]
+    todo = [k for k, s in enumerate(incid) if s.get(differentiated)]
     seen_eqs, seen_vars = set(todo), {differentiated}
     while todo:
         k = todo.pop()
-        names = {v.name for v in incid[k]}
+        names = incid[k].keys()
         if target in names:
             return True
         for name in names - seen_vars:
@@ -301,13 +335,13 @@ def _relates(differentiated: str, target: str, incid: list[set[fx.Var]], blocked
                     var.causality == "input":
                 continue
             for j, s in enumerate(incid):
-                if j not in seen_eqs and any(v.name == name for v in s):
+                if j not in seen_eqs and name in s:
                     seen_eqs.add(j)
                     todo.append(j)
     return False
 
 
-def _transformer_partners(edges: list[Edge], equations: list[FlatEquation],
+def _transformer_partners(edges: list[Edge], incid: list[dict[str, bool]],
                           variables: dict[str, FlatVariable]) -> dict[str, str]:
     """A component with two edges is a transformer-type two-port (ideal gear,
     ideal transformer) when one of its equations relates just the two across
@@ -317,10 +351,8 @@ def _transformer_partners(edges: list[Edge], equations: list[FlatEquation],
         return {}
     a, b = edges
 
-    def unknowns(e: FlatEquation) -> set[str]:
-        return {v.name for v in fx.variables(fx.sub(e.lhs, e.rhs))
-                if v.name in variables and variables[v.name].variability == "continuous"}
-    sets = [unknowns(e) for e in equations]
+    sets = [{name for name in s if name in variables
+             and variables[name].variability == "continuous"} for s in incid]
     if {a.across, b.across} in sets and {a.through, b.through} in sets:
         return {a.across: b.across, b.across: a.across}
     return {}

@@ -14,6 +14,7 @@ are the other parts of the same Elaborator class, as mixins.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 
 from ..ir import ast
@@ -26,8 +27,8 @@ from ..ir.source import MdlcError, Span
 from ..library import BUILTIN_TYPES, ClassNode, Library
 from .algorithms import Algorithms
 from .connections import Connections, multibody_marker
-from .instances import (_NOT_AN_INSTANCE, ArrayInst, Ctx, Expanded, Inst, Mod, Node, Redeclare,
-                        _merge, _mod_from_ast)
+from .instances import (_NO_MOD, _NOT_AN_INSTANCE, ArrayInst, Ctx, Expanded, Inst, Mod, Node,
+                        Redeclare, _containers, _merge, _mod_from_ast)
 from .user_functions import UserFunctions, _Signature
 from .values import (_INTEGER_DIVISION, _PARAMETRIC, Value, _and, _arith, _der, _did_you_mean,
                      _filled, _flat_list, _is_parametric, _map1, _map2, _matmul, _pairs,
@@ -38,6 +39,8 @@ ATTRIBUTES = {"start", "fixed", "unit", "min", "max", "nominal", "quantity", "di
 
 _EVENT_CALLS = ("pre", "edge", "change", "sample", "initial", "terminal", "noEvent")
 
+_VARIABLE_FIELDS = tuple(f.name for f in dataclasses.fields(FlatVariable))[1:]  # after name
+
 
 class Elaborator(UserFunctions, Algorithms, Connections):
     """ir.ast classes of a Library -> one FlatModel; run() is called once."""
@@ -45,6 +48,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
     def __init__(self, library: Library) -> None:
         self.lib = library
         self.expanded: dict[int, Expanded] = {}
+        self.declared_types: dict[tuple[int, int], tuple] = {}  # see _declared_type
+        self.unmodified_variables: dict[tuple[int, int], tuple] = {}  # see _variable
         self.variables: dict[str, FlatVariable] = {}
         self.terminals: dict[str, Terminal] = {}
         self.edges: list[Edge] = []
@@ -54,6 +59,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         self.components: list[str] = []
         self.values: dict[str, float] = {}  # evaluated parameters
         self.evaluating: set[str] = set()
+        self.declaring: set[str] = set()  # paths of components being declared (cycles)
         self.domains: dict[str, Domain] = {}
         self.binding_equations: dict[str, list[FlatEquation]] = {}
         self.connector_domain: dict[int, Domain | None] = {}
@@ -147,6 +153,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             exp.short_prefixes = (sh.variability or exp.short_prefixes[0],
                                   sh.causality or exp.short_prefixes[1])
             exp.dims = [(d, cls.parent or self.lib.root) for d in sh.dims] + exp.dims
+            exp.index_by_name()
             self.expanded[key] = exp
             return exp
         for defn in cls.defs:
@@ -179,6 +186,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             exp.branches += [(b, cls) for b in defn.branches]
             exp.algorithms += [(a, cls) for a in defn.algorithms]
             exp.initial_algorithms += [(a, cls) for a in defn.initial_algorithms]
+        exp.index_by_name()
         self.expanded[key] = exp
         return exp
 
@@ -195,17 +203,26 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         assert inst.cls is not None
         exp = self.expand(inst.cls)
         inst.expanded = exp
+        inst.children = {}  # a variable has none: it gets no dict
         mod = inst.mod
         for m, scope in reversed(exp.extends_mods):
-            mod = _merge(mod, _mod_from_ast(m, Ctx(inst, scope)))
+            mod = _merge(mod, _mod_from_ast(m, self._ctx(inst, scope)))
         inst.mod = mod
-        declared = {c.name for c, _ in exp.components}
+        declared = exp.by_name
         for name, sub in mod.sub.items():
             if name not in declared and not (sub.redeclare and
                                              self.lib.find(name, inst.cls) is not None):
                 raise MdlcError(f"modifier '{name}' does not name an element of "
                                 f"'{inst.cls.qualified}'", sub.span,
                                 notes=_did_you_mean(name, declared))
+
+    def _ctx(self, inst: Inst, scope: ClassNode) -> Ctx:
+        """Ctx(inst, scope); consecutive uses mostly have the same scope, and a Ctx
+        is never changed, so the last one is kept on the instance and shared."""
+        ctx = inst.scope_ctx
+        if ctx is None or ctx.lexical is not scope:
+            ctx = inst.scope_ctx = Ctx(inst, scope)
+        return ctx
 
     def _instantiate_all(self, inst: Inst) -> None:
         """Instantiate every component below inst (depth first, iteratively)."""
@@ -220,49 +237,63 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if node.cls is None or node.expanded is None or node.builtin:
                 continue
             kids = [self.child(node, comp.name, comp.span) for comp, _ in node.expanded.components]
-            stack.extend(reversed(kids))
+            stack.extend(reversed(_containers(kids)))
 
     def child(self, inst: Inst, name: str, span: Span | None) -> Node:
         if name in inst.children:
             return inst.children[name]
         assert inst.expanded is not None
-        decl, scope = next(((c, s) for c, s in inst.expanded.components if c.name == name),
-                           (None, None))
-        if decl is None or scope is None:
-            raise KeyError(name)
-        if name in inst.pending:
-            raise MdlcError(f"'{_join(inst.path, name)}' depends on itself", span or decl.span)
-        inst.pending.add(name)
+        decl, scope = inst.expanded.by_name[name]  # KeyError: no such element
+        path = f"{inst.path}.{name}" if inst.path else name
+        if path in self.declaring:
+            raise MdlcError(f"'{path}' depends on itself", span or decl.span)
+        self.declaring.add(path)
         try:
-            node = self._declare(inst, decl, scope)
+            node = self._declare(inst, decl, scope, path)
         finally:
-            inst.pending.discard(name)
+            self.declaring.discard(path)
         inst.children[name] = node
         return node
 
-    def _declare(self, parent: Inst, decl: ast.Component, scope: ClassNode) -> Node:
-        pctx = Ctx(parent, scope)
+    def _declare(self, parent: Inst, decl: ast.Component, scope: ClassNode, path: str) -> Node:
+        pctx = self._ctx(parent, scope)
         if decl.condition is not None:
             if not self._structural_bool(decl.condition, pctx):
                 return None
-        path = _join(parent.path, decl.name)
-        outer = parent.mod.sub.get(decl.name, Mod())
-        tname = decl.type_name.dotted
+        outer = parent.mod.sub.get(decl.name, _NO_MOD)
         cls, mod = self._replaceable(parent, decl, scope, outer, pctx, path)
-        if cls is None and tname not in BUILTIN_TYPES:
-            cls = self.lib.lookup(tname, scope, decl.type_name.span)
-        exp = self._expand_checked(cls, decl.type_name.span) if cls is not None else None
-        dims = [self._structural_int(d, pctx) if not isinstance(d, ast.Colon) else -1
-                for d in decl.dims]
-        if -1 in dims:
-            dims = self._sizes_from_binding(dims, mod, decl, parent)
+        if cls is None:
+            cls, exp, builtin = self._declared_type(decl, scope)
+        else:
+            exp = self._expand_checked(cls, decl.type_name.span)
+            builtin = exp.builtin
+        dims = []
+        if decl.dims:
+            dims = [self._structural_int(d, pctx) if not isinstance(d, ast.Colon) else -1
+                    for d in decl.dims]
+            if -1 in dims:
+                dims = self._sizes_from_binding(dims, mod, decl, parent)
         if exp is not None and exp.dims:
             dims = [self._structural_int(d, Ctx(None, s)) for d, s in exp.dims] + dims
-        builtin = tname if cls is None else (exp.builtin if exp else None)
         variability = decl.variability or (exp.short_prefixes[0] if exp else None)
         causality = decl.causality or (exp.short_prefixes[1] if exp else None)
         prefixes = (variability, causality, decl.flow)
         return self._make(path, dims, mod, decl, scope, cls, exp, builtin, prefixes, parent)
+
+    def _declared_type(self, decl: ast.Component, scope: ClassNode
+                       ) -> tuple[ClassNode | None, Expanded | None, str | None]:
+        """The class (None for Real etc.), its expansion and builtin type name of a
+        declaration's own type: the same for every instance, so looked up once."""
+        key = (id(decl), id(scope))
+        if key not in self.declared_types:
+            tname = decl.type_name.dotted
+            if tname in BUILTIN_TYPES:
+                self.declared_types[key] = (None, None, tname)
+            else:
+                cls = self.lib.lookup(tname, scope, decl.type_name.span)
+                exp = self._expand_checked(cls, decl.type_name.span)
+                self.declared_types[key] = (cls, exp, exp.builtin)
+        return self.declared_types[key]
 
     def _sizes_from_binding(self, dims: list[int], mod: Mod, decl: ast.Component,
                             parent: Inst) -> list[int]:
@@ -372,11 +403,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             return ArrayInst(path, elems)
         inst = Inst(path, cls, mod, decl, scope, builtin=builtin, prefixes=prefixes)
         if builtin is not None:
-            attrs = Mod()
-            if exp is not None:
-                for m, s in reversed(exp.short_mods):
-                    attrs = _merge(attrs, _mod_from_ast(m, Ctx(None, s)))
-            attrs = _merge(mod, attrs)
+            attrs = _merge(mod, self._type_attributes(exp)) if exp is not None else mod
             for name, sub in attrs.sub.items():
                 if name not in ATTRIBUTES:
                     raise MdlcError(f"'{name}' is not an attribute of {builtin} "
@@ -394,7 +421,23 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                     self.multibody_parts.append((path, marker))
         return inst
 
+    def _type_attributes(self, exp: Expanded) -> Mod:
+        """The attributes a variable of this type has before its own modifiers."""
+        if exp.type_attributes is None:
+            attrs = Mod()
+            for m, s in reversed(exp.short_mods):
+                attrs = _merge(attrs, _mod_from_ast(m, Ctx(None, s)))
+            exp.type_attributes = attrs
+        return exp.type_attributes
+
     def _variable(self, inst: Inst, decl: ast.Component) -> None:
+        # without modifiers a declaration gives the same variable in every instance
+        # (its attributes come from its type alone): worked out once, then copied
+        key = (id(decl), id(inst.cls)) if inst.mod is _NO_MOD else None
+        if key in self.unmodified_variables:
+            self.variables[inst.path] = FlatVariable(inst.path, *self.unmodified_variables[key])
+            return
+        shared = key is not None  # false once this variable adds equations
         variability, causality, flow = inst.prefixes
         attrs = inst.attrs or Mod()
         kind = inst.builtin or "Real"
@@ -434,6 +477,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             self.initial_equations.append(FlatEquation(fx.Var(inst.path), var.binding, owner,
                                                        decl.span, "initial"))
             var.binding = None
+            shared = False
         if var.variability in ("parameter", "constant") and var.binding is None:
             if var.start is not None:
                 var.binding = var.start  # Modelica: a parameter without binding takes its start
@@ -449,7 +493,10 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             self.binding_equations.setdefault(owner, []).append(
                 FlatEquation(fx.Var(inst.path), var.binding, owner, decl.span))
             var.binding = None
+            shared = False
         self.variables[inst.path] = var
+        if shared:
+            self.unmodified_variables[key] = tuple(getattr(var, f) for f in _VARIABLE_FIELDS)
 
     def _terminal(self, inst: Inst) -> None:
         """A physical connector instance (one across, one flow variable) is a terminal."""
@@ -523,6 +570,11 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         return value
 
     def eval_number(self, e: fx.Expr, span: Span | None) -> float:
+        if type(e) is fx.Num:
+            return e.value  # the most frequent cases: a literal, a parameter
+        if type(e) is fx.Var and not e.der and e.name in self.variables:
+            return self.param_value(e.name, span)
+
         def lookup(v: fx.Var) -> float:
             if v.der:
                 raise MdlcError("der() in a parameter expression", span)
@@ -565,22 +617,26 @@ class Elaborator(UserFunctions, Algorithms, Connections):
     # ------------------------------------------------------------ expressions
 
     def flatten(self, node: ast.Expr, ctx: Ctx) -> Value:
-        f = lambda n: self.flatten(n, ctx)  # noqa: E731
-        if isinstance(node, ast.Number):
-            return fx.Num(float(node.value))
-        if isinstance(node, ast.BoolLit):
-            return fx.Num(1.0 if node.value else 0.0)
+        # the most frequent nodes first
         if isinstance(node, ast.NameRef):
             return self._name(node, ctx)
+        if isinstance(node, ast.Number):
+            return fx.Num(float(node.value))
+        if isinstance(node, ast.Binary):
+            return self._binary(node, self.flatten(node.left, ctx),
+                                self.flatten(node.right, ctx))
+        if isinstance(node, ast.Call):
+            return self._call(node, ctx)
         if isinstance(node, ast.Unary):
-            val = f(node.operand)
+            val = self.flatten(node.operand, ctx)
             if node.op == "-":
                 return _map1(fx.neg, val)
             if node.op == "not":
                 return _map1(fx.Not, val)
             return val
-        if isinstance(node, ast.Binary):
-            return self._binary(node, f(node.left), f(node.right))
+        if isinstance(node, ast.BoolLit):
+            return fx.Num(1.0 if node.value else 0.0)
+        f = lambda n: self.flatten(n, ctx)  # noqa: E731
         if isinstance(node, ast.IfExpr):
             out = f(node.else_value)
             for cond, value in reversed(node.branches):
@@ -595,8 +651,6 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             return self._comprehension(node, ctx)
         if isinstance(node, ast.Range):
             return [fx.Num(v) for v in self._range(node, ctx)]
-        if isinstance(node, ast.Call):
-            return self._call(node, ctx)
         if isinstance(node, ast.StringLit):
             raise MdlcError("a string cannot be used in an equation", node.span)
         raise MdlcError("this expression is not supported here", node.span)
@@ -634,6 +688,13 @@ class Elaborator(UserFunctions, Algorithms, Connections):
 
     def _binary(self, node: ast.Binary, a: Value, b: Value) -> Value:
         op = node.op
+        if not isinstance(a, list) and not isinstance(b, list):  # scalars: the common case
+            if op in ("+", ".+"):
+                return fx.add(a, b)
+            if op in ("-", ".-"):
+                return fx.sub(a, b)
+            if op in ("*", "/", "^", ".*", "./", ".^"):
+                return _arith(op[-1], a, b)
         if op in ("+", "-", ".+", ".-"):
             o = op[-1]
             return _map2(lambda x, y: fx.add(x, y) if o == "+" else fx.sub(x, y), a, b, node.span)
@@ -781,14 +842,27 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             return _NOT_AN_INSTANCE
         node: Node | list = ctx.inst
         for k, part in enumerate(ref.parts):
-            node = self._select_child(node, part.ident, ref, k == 0)
-            if node is _NOT_AN_INSTANCE:
-                return node
+            if isinstance(node, Inst) and node.expanded is not None and \
+                    part.ident in node.children:
+                node = node.children[part.ident]  # already instantiated: the common case
+            else:
+                node = self._select_child(node, part.ident, ref, k == 0)
+                if node is _NOT_AN_INSTANCE:
+                    return node
             if part.subscripts:
                 node = self._subscript(node, part.subscripts, ctx, ref)
         return node
 
     def _select_child(self, node, ident: str, ref: ast.NameRef, first: bool):
+        if isinstance(node, Inst) and node.expanded is not None:
+            try:
+                return self.child(node, ident, ref.span)
+            except KeyError:
+                if first:
+                    return _NOT_AN_INSTANCE
+                names = {c.name for c, _ in node.expanded.components}
+                raise MdlcError(f"'{node.path or node.cls.qualified}' has no element '{ident}'",
+                                ref.span, notes=_did_you_mean(ident, names)) from None
         if isinstance(node, list):
             return [self._select_child(n, ident, ref, first) for n in node]
         if isinstance(node, ArrayInst):
@@ -796,16 +870,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         if node is None:
             raise MdlcError(f"'{ref.dotted}' refers to a disabled conditional component",
                             ref.span)
-        if node.expanded is None:
-            raise MdlcError(f"'{node.path}' has no element '{ident}'", ref.span)
-        try:
-            return self.child(node, ident, ref.span)
-        except KeyError:
-            if first:
-                return _NOT_AN_INSTANCE
-            names = {c.name for c, _ in node.expanded.components}
-            raise MdlcError(f"'{node.path or node.cls.qualified}' has no element '{ident}'",
-                            ref.span, notes=_did_you_mean(ident, names)) from None
+        raise MdlcError(f"'{node.path}' has no element '{ident}'", ref.span)
 
     def _subscript(self, node, subs: tuple, ctx: Ctx, ref: ast.NameRef):
         for sub in subs:
@@ -819,6 +884,9 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         if isinstance(sub, ast.Colon):
             return list(elements)
         val = self.flatten(sub, ctx)
+        if isinstance(val, fx.Num) and 1 <= val.value <= len(elements) \
+                and val.value == int(val.value):
+            return elements[int(val.value) - 1]  # a literal or for-index: the common case
         indices = _flat_list(val) if isinstance(val, list) else [val]
         picked = []
         for e in indices:
@@ -841,7 +909,9 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             raise MdlcError(f"'{ref.dotted}' is a component, not a variable", ref.span)
         if node.path not in self.variables:
             raise MdlcError(f"'{ref.dotted}' cannot be used in an expression", ref.span)
-        return fx.Var(node.path)
+        if node.var is None:  # made once: a variable is usually referenced several times
+            node.var = fx.Var(node.path)
+        return node.var
 
     def _class_constant(self, ref: ast.NameRef, ctx: Ctx) -> Value:
         """A reference such as `Constants.pi`: a constant declared in a class."""
@@ -853,7 +923,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if len(parts) - split != 1:
                 break
             exp = self.expand(cls)
-            decl = next((c for c, _ in exp.components if c.name == parts[split]), None)
+            decl, _ = exp.by_name.get(parts[split], (None, None))
             if decl is None or decl.variability != "constant" or decl.modification is None \
                     or decl.modification.binding is None:
                 break
@@ -882,25 +952,28 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             for beq in self.binding_equations.get(node.path, []):
                 self.equations.append(FlatEquation(beq.lhs, beq.rhs, beq.origin, beq.span, kind))
             for eq, scope in exp.equations:
-                self._equation(eq, Ctx(node, scope), node.path, self.equations, kind)
+                self._equation(eq, self._ctx(node, scope), node.path, self.equations, kind)
             for eq, scope in exp.initial_equations:
-                self._equation(eq, Ctx(node, scope), node.path, self.initial_equations,
+                self._equation(eq, self._ctx(node, scope), node.path, self.initial_equations,
                                "initial")
             for alg, scope in exp.algorithms:
-                self._algorithm(alg, Ctx(node, scope), node.path, self.equations, kind)
+                self._algorithm(alg, self._ctx(node, scope), node.path, self.equations, kind)
             for alg, _ in exp.initial_algorithms:
                 raise MdlcError("initial algorithm sections are not supported; write initial "
                                 "equations instead", alg.span)
             if exp.branches:
                 self._branches(node, exp, self.equations[start:])
-            stack.extend(reversed([node.children[c.name] for c, _ in exp.components
-                                   if c.name in node.children]))
+            kids = [node.children.get(c.name) for c, _ in exp.components]
+            stack.extend(reversed(_containers(kids)))
 
     def _equation(self, eq: ast.Equation, ctx: Ctx, origin: str,
                   out: list[FlatEquation], kind: str) -> None:
         if isinstance(eq, ast.SimpleEquation):
             lhs = self.flatten(eq.lhs, ctx)
             rhs = self.flatten(eq.rhs, ctx)
+            if not isinstance(lhs, list) and not isinstance(rhs, list):
+                out.append(FlatEquation(lhs, rhs, origin, eq.span, kind))
+                return
             for l, r in _pairs(lhs, rhs, eq.span):
                 out.append(FlatEquation(l, r, origin, eq.span, kind))
         elif isinstance(eq, ast.ConnectEquation):

@@ -15,13 +15,14 @@ from dataclasses import dataclass, field
 from typing import Union
 
 from ..ir import ast
+from ..ir import expr as fx
 from ..ir.source import Span
 from ..library import ClassNode
 from .values import Value
 
 # ============================================================ modifications
 
-@dataclass
+@dataclass(slots=True)
 class Mod:
     """A merged modification tree. `binding` is an AST expression evaluated in
     `ctx`, or an already flattened value (array modifiers split per element)."""
@@ -51,17 +52,20 @@ class Redeclare:
     class_mod: ast.Modification | None = None  # the short class's modifiers
 
 
+_NO_MOD = Mod()  # the modifier of an unmodified element: shared, so never mutated
+
+
 def _mod_from_ast(m: ast.Modification | None, ctx: "Ctx") -> Mod:
-    out = Mod()
     if m is None:
-        return out
+        return _NO_MOD
+    out = Mod()
     if m.binding is not None:
         out.binding, out.ctx, out.span = m.binding, ctx, m.binding.span
     for arg in m.arguments:
         node = out
         for part in arg.name[:-1]:
             node = node.sub.setdefault(part, Mod(span=arg.span))
-        inner = _mod_from_ast(arg.modification, ctx)
+        inner = Mod() if arg.modification is None else _mod_from_ast(arg.modification, ctx)
         inner.each = arg.each
         inner.span = arg.span
         if isinstance(arg.redeclare, ast.Component):
@@ -74,11 +78,15 @@ def _mod_from_ast(m: ast.Modification | None, ctx: "Ctx") -> Mod:
     return out
 
 
+def _is_empty(m: Mod) -> bool:
+    return m.binding is None and m.flat is None and not m.sub and m.redeclare is None
+
+
 def _merge(outer: Mod, inner: Mod) -> Mod:
     """outer overrides inner (MLS §7.2.4)."""
-    if not inner.has_binding and not inner.sub and inner.redeclare is None:
+    if inner is _NO_MOD or _is_empty(inner):  # `is`: the frequent case, without a call
         return outer
-    if not outer.has_binding and not outer.sub and outer.redeclare is None:
+    if outer is _NO_MOD or _is_empty(outer):
         return inner
     res = Mod(sub=dict(inner.sub), each=outer.each or inner.each, span=outer.span or inner.span,
               redeclare=outer.redeclare or inner.redeclare)
@@ -91,7 +99,7 @@ def _merge(outer: Mod, inner: Mod) -> Mod:
 
 # ============================================================ instances
 
-@dataclass(eq=False)
+@dataclass(eq=False, slots=True)
 class Inst:
     """One instantiated component (or the top model)."""
 
@@ -103,12 +111,13 @@ class Inst:
     builtin: str | None = None  # 'Real' ... for scalar variables
     attrs: Mod | None = None  # builtin attributes (from short types and modifiers)
     prefixes: tuple = (None, None, False)  # (variability, causality, flow)
-    children: dict[str, "Node"] = field(default_factory=dict)
+    children: "dict[str, Node] | None" = None  # by name; a dict from _init_inst on
     expanded: "Expanded | None" = None
-    pending: set[str] = field(default_factory=set)  # children being instantiated (cycles)
+    var: fx.Var | None = None  # a scalar variable's reference, made once on first use
+    scope_ctx: "Ctx | None" = None  # the last Ctx(self, scope) made (see Elaborator._ctx)
 
 
-@dataclass
+@dataclass(slots=True)
 class ArrayInst:
     path: str
     elements: list["Node"]
@@ -133,9 +142,18 @@ class Expanded:
     dims: list[tuple[ast.Expr, ClassNode]]
     algorithms: list[tuple[ast.Algorithm, ClassNode]] = field(default_factory=list)
     initial_algorithms: list[tuple[ast.Algorithm, ClassNode]] = field(default_factory=list)
+    # component name -> (declaration, its lexical scope): the first one of `components`
+    by_name: dict[str, tuple[ast.Component, ClassNode]] = field(default_factory=dict)
+    # the short definitions' modifiers merged (`type Voltage = Real(unit = "V")`): they
+    # are evaluated without an instance, so every variable of the type shares them
+    type_attributes: Mod | None = None
+
+    def index_by_name(self) -> None:
+        for decl, scope in self.components:
+            self.by_name.setdefault(decl.name, (decl, scope))
 
 
-@dataclass
+@dataclass(slots=True)
 class Ctx:
     """Where an expression is evaluated: the instance whose components it names,
     the class it was written in (for class/constant lookup) and loop indices."""
@@ -158,3 +176,10 @@ def _flat_insts(node) -> list:
     if isinstance(node, ArrayInst):
         return [x for n in node.elements for x in _flat_insts(n)]
     return [node]
+
+
+def _containers(nodes: list) -> list:
+    """The component instances and arrays among nodes: what can have components and
+    equations of its own (a variable has neither, a disabled component is None)."""
+    return [n for n in nodes if isinstance(n, ArrayInst) or (n is not None and
+                                                             n.expanded is not None)]

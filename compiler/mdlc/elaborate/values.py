@@ -66,13 +66,15 @@ def _der(e: fx.Expr) -> fx.Expr:
 
 def _arith(op: str, a: fx.Expr, b: fx.Expr) -> fx.Expr:
     if isinstance(a, fx.Num) and isinstance(b, fx.Num):
-        try:
-            return fx.Num(fx.evaluate(fx.BinOp(op, a, b), lambda v: 0.0))
+        x, y = a.value, b.value
+        try:  # folded as fx.evaluate computes a BinOp
+            return fx.Num(x + y if op == "+" else x - y if op == "-" else x * y if op == "*"
+                          else x / y if op == "/" else x ** y)
         except (ZeroDivisionError, OverflowError, ValueError):
             pass
     if op == "*":
         return fx.mul(a, b)
-    if op == "/" and b == fx.ONE:
+    if op == "/" and isinstance(b, fx.Num) and b.value == 1.0:
         return a
     return fx.BinOp(op, a, b)
 
