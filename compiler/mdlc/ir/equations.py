@@ -17,7 +17,9 @@ from .source import Span
 class Equation:
     lhs: Expr
     rhs: Expr
-    kind: str  # 'terminal' | 'cutset' | 'circuit' | 'connector' | 'signal' | 'user'
+    # 'terminal' | 'cutset' | 'circuit' | 'connector' | 'signal' | 'user'; 'start': the
+    # blocks codegen makes of start values (casadi_backend._start_steps)
+    kind: str
     origin: str  # component path, or a description for graph equations
     span: Span | None
 
