@@ -41,6 +41,8 @@ typedef struct {
     double *mem;  /* the block all of the above live in */
     int detect;   /* stiffness detection on (for auto) */
     int n_stiff, n_nonstiff;
+    long n_accepted, next_check; /* the spectral-radius checks' schedule */
+    int n_radius_stiff;          /* consecutive checks that found h*rho large */
 } dp_work;
 
 /* max_i |y_i| / (tol + tol*|x_i|) */
@@ -163,12 +165,89 @@ static int looks_stiff(dp_work *w, int n, double h)
     return 0;
 }
 
+/* The second test, for stiff models whose fast modes stay weakly excited:
+ * there the stage estimate above sees a mixture of modes, well below the
+ * dominant |lambda|, and the step settles at h*rho ~ 2 (the error estimate
+ * grows near the stability boundary) without ever crossing 3. So now and
+ * then (after 20, 40, 80, then every 160 accepted steps not cut short to
+ * land on an output time) rho, the spectral
+ * radius of df/dx at the accepted point, is estimated by power iteration
+ * on finite-difference products J*u (one model evaluation each), and two
+ * checks in a row with h*rho > RADIUS_STIFF mean the step is held by
+ * stability. An accuracy-bound step that resolves its fastest mode keeps
+ * h*rho well below 1 at the usual tolerances (dopri5's local error grows as
+ * (h*lambda)^5), so the margin to 1.5 separates the two cases. Costs up to
+ * POWER_ITERATIONS evaluations per check: about 1% of a long non-stiff run. */
+#define RADIUS_STIFF 1.5
+#define POWER_ITERATIONS 12
+#define FIRST_CHECK 20
+#define CHECK_EVERY 160
+
+/* A lower estimate of rho at (s->t, s->x), f0 = f(t, x); 0 when a model
+ * evaluation fails. Works in the scaled norm |u_i| / (1 + |x_i|). */
+static double spectral_radius(mdlc_solver *s, dp_work *w, const double *f0)
+{
+    int n = s->model->n_states;
+    double *u = w->k[1], *xp = w->k[2], *fp = w->k[3];
+    unsigned seed = 12345u; /* a fixed start: runs are reproducible */
+    for (int i = 0; i < n; i++) {
+        seed = seed * 1103515245u + 12345u;
+        u[i] = (1.0 + fabs(s->x[i])) * ((double)(seed >> 8 & 0xffff) / 65536.0 + 0.5);
+    }
+    double rho = 0.0;
+    for (int it = 0; it < POWER_ITERATIONS; it++) {
+        double norm = 0.0;
+        for (int i = 0; i < n; i++) {
+            double q = u[i] / (1.0 + fabs(s->x[i]));
+            norm += q * q;
+        }
+        norm = sqrt(norm);
+        if (!(norm > 0.0) || !isfinite(norm))
+            return rho;
+        const double eta = 1e-7; /* the perturbation's scaled size */
+        for (int i = 0; i < n; i++)
+            xp[i] = s->x[i] + eta * u[i] / norm;
+        if (mdlc_solver_eval(s, s->t, xp, fp) != MDLC_OK)
+            return 0.0;
+        /* u <- J*u/|u|; |J*u/|u|| is the new estimate */
+        double est = 0.0;
+        for (int i = 0; i < n; i++) {
+            u[i] = (fp[i] - f0[i]) / eta;
+            double q = u[i] / (1.0 + fabs(s->x[i]));
+            est += q * q;
+        }
+        est = sqrt(est);
+        if (fabs(est - rho) <= 1e-2 * est) {
+            rho = est;
+            break;
+        }
+        rho = est;
+    }
+    return rho;
+}
+
+/* After an accepted step of size h to (s->t, s->x) with f = w->k[0]. */
+static int radius_says_stiff(mdlc_solver *s, dp_work *w, double h)
+{
+    if (++w->n_accepted < w->next_check)
+        return 0;
+    w->next_check = w->next_check < CHECK_EVERY ? 2 * w->next_check
+                                                 : w->next_check + CHECK_EVERY;
+    double rho = spectral_radius(s, w, w->k[0]);
+    if (h * rho > RADIUS_STIFF)
+        return ++w->n_radius_stiff >= 2;
+    w->n_radius_stiff = 0;
+    return 0;
+}
+
 void mdlc_dopri5_detect_stiffness(mdlc_solver *s)
 {
     dp_work *w = s->work;
     if (w) {
         w->detect = 1;
         w->n_stiff = w->n_nonstiff = 0;
+        w->n_accepted = w->n_radius_stiff = 0;
+        w->next_check = FIRST_CHECK;
     }
 }
 
@@ -212,6 +291,9 @@ static int dp_advance(mdlc_solver *s, double tout)
         s->t = clipped ? tout : s->t + h;
         s->h = clipped ? fmax(h * fac, s->h) : h * fac;
         s->n_steps++;
+        /* a step cut to land on tout says nothing about stability */
+        if (w->detect && !stiff && !clipped)
+            stiff = radius_says_stiff(s, w, h);
         if (stiff)
             return MDLC_WARNING;
         if (s->one_step)

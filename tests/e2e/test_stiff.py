@@ -102,3 +102,56 @@ def test_dopri5_on_robertson_gives_up_cleanly(tmp_path):
                 "--interval", "4e5", "--output", out)
     assert proc.returncode == 2
     assert "stiff" in proc.stderr
+
+
+def _ladder_text(n: int) -> str:
+    """A flat RC ladder (1 ohm, 1 mF per section) driven by a 10 Hz sine: its
+    fast modes (|lambda| up to 4000/s) stay weakly excited, so dopri5's step
+    settles at h*rho ~ 2, below the stage test's threshold."""
+    lines = ["model Ladder", "  parameter Real R = 1;", "  parameter Real C = 1e-3;"]
+    lines += [f"  Real v{k}(start = 0, fixed = true);" for k in range(1, n + 1)]
+    lines.append("equation")
+    for k in range(1, n + 1):
+        left = "sin(2*3.141592653589793*10*time)" if k == 1 else f"v{k - 1}"
+        outflow = f" - (v{k} - v{k + 1})/R" if k < n else ""
+        lines.append(f"  C*der(v{k}) = ({left} - v{k})/R{outflow};")
+    return "\n".join(lines + ["end Ladder;", ""])
+
+
+def test_auto_finds_weakly_excited_stiffness(tmp_path):
+    """auto's spectral-radius check switches the driven ladder to bdf early, and
+    the result matches scipy's Radau (tridiagonal Jacobian, rtol 1e-10)."""
+    n = 200
+    model = tmp_path / "Ladder.mdl"
+    model.write_text(_ladder_text(n))
+    runs = {}
+    for solver in ("auto", "dopri5"):
+        out = tmp_path / f"{solver}.csv"
+        proc = mdlc("simulate", model, "--solver", solver, "--stop-time", "1", "--interval",
+                    "0.01", "--stats", "--quiet", "--output", out)
+        assert proc.returncode == 0, proc.stderr
+        runs[solver] = stats(proc.stderr)
+    m = re.match(r"auto: dopri5, bdf from t=([\d.eE+-]+)", runs["auto"]["solver"])
+    assert m, runs["auto"]["solver"]
+    assert float(m.group(1)) < 0.1
+    assert int(runs["auto"]["function evaluations"]) * 4 < int(
+        runs["dopri5"]["function evaluations"])
+
+    def f(t, v):
+        left = np.concatenate(([np.sin(2 * np.pi * 10 * t)], v[:-1]))
+        right = np.concatenate((v[1:], [0.0]))
+        out = (left - v) - np.concatenate((v[:-1] - right[:-1], [0.0]))
+        return out / 1e-3
+
+    diag = np.full(n, -2e3)
+    diag[-1] = -1e3
+    jac = np.diag(diag) + np.diag(np.full(n - 1, 1e3), 1) + np.diag(np.full(n - 1, 1e3), -1)
+    times = np.linspace(0.0, 1.0, 101)
+    ref = scipy_integrate.solve_ivp(f, (0, 1), np.zeros(n), method="Radau", rtol=1e-10,
+                                    atol=1e-12, jac=jac, t_eval=times)
+    assert ref.success
+    from mdlc.resultfile import read_csv
+    got = read_csv(tmp_path / "auto.csv")
+    for k in (1, 2, 50, n):
+        err = np.max(np.abs(np.interp(times, got.time, got[f"v{k}"]) - ref.y[k - 1]))
+        assert err < 1e-4, (k, err)

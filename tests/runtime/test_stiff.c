@@ -286,7 +286,7 @@ static void test_robertson(void)
     mdlc_solver_free(&s);
 }
 
-/* non-stiff problems: auto stays explicit and matches dopri5 exactly */
+/* non-stiff problems: auto stays explicit and matches dopri5's steps exactly */
 static void test_auto_nonstiff(void)
 {
     double p[1] = {2.0}, x[2] = {1, 0}, x2[2] = {1, 0}, v[4];
@@ -298,7 +298,12 @@ static void test_auto_nonstiff(void)
     CHECK(x[0] == x2[0] && x[1] == x2[1]);
     CHECK(isnan(a.switch_time));
     CHECK(strcmp(a.current_method, "dopri5") == 0);
-    CHECK(a.n_steps == d.n_steps && a.n_fevals == d.n_fevals);
+    /* the same steps; auto's spectral-radius checks cost at most 12
+     * evaluations each, at 20, 40, 80 and then every 160 steps */
+    CHECK(a.n_steps == d.n_steps && a.n_fevals >= d.n_fevals);
+    CHECK(a.n_fevals - d.n_fevals <= 12 * (4 + a.n_steps / 160));
+    printf("auto oscillator: %ld steps, %ld evaluations (dopri5 %ld)\n", a.n_steps, a.n_fevals,
+           d.n_fevals);
     mdlc_solver_free(&a);
     mdlc_solver_free(&d);
 }
