@@ -8,6 +8,7 @@ Python traceback.
 from __future__ import annotations
 
 import argparse
+import gc
 import json
 import os
 import subprocess
@@ -39,6 +40,19 @@ def _add_opt_arg(p: argparse.ArgumentParser) -> None:
     p.add_argument("--no-cache", dest="cache", action="store_false",
                    help="always run gcc, ignoring (and not filling) the cache of built "
                         "simulators in $MDLC_CACHE (default ~/.cache/mdlc)")
+
+
+def run() -> None:
+    """The `mdlc` program: main() without the cycle collector and without the
+    interpreter's teardown. A compiler run is short and allocates millions of
+    small IR objects: the collector's full passes over them, and freeing them
+    one by one at exit, cost more than the memory they could give back before
+    the process ends anyway."""
+    gc.disable()
+    code = main()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(code)
 
 
 def main(argv: list[str] | None = None) -> int:
