@@ -35,12 +35,20 @@ CFLAGS = WARNINGS + ["-O2"]  # the runtime: small, hot
 # long runs of v[] stores are quadratic), RTL dead-store elimination and
 # unbounded CSE tables are left out: on the 1000-section RC circuit gcc went
 # from 10.7 s to 5.1 s CPU for a simulator 5% slower, with identical results.
+#
+# gcc 12.2 (Debian 12's) miscompiles generated models when its interprocedural
+# mod/ref and pure/const analyses are both on: on a 100-stage drive train it
+# deleted the call of a loop kernel (`v[a+4j] = v[b+13j] - ...`, reading and
+# writing v only) as dead although a later kernel reads what it writes, at -O1
+# and at -O2; turning off either analysis alone did not help. The kernels are
+# separate, called once each: nothing is lost without them.
+SAFE_IPA = ["-fno-ipa-modref", "-fno-ipa-pure-const"]
 MODEL_OPT = "1"
 MODEL_OPT_FLAGS = {"0": ["-O0"],
                    "1": ["-O1", "-fno-tree-dse", "-fno-tree-dominator-opts", "-fno-tree-fre",
                          "-fno-dse", "--param=max-cselib-memory-locations=50",
-                         "--param=max-cse-insns=100"],
-                   "2": ["-O2"]}
+                         "--param=max-cse-insns=100", *SAFE_IPA],
+                   "2": ["-O2", *SAFE_IPA]}
 
 
 def runtime_dir() -> Path:
