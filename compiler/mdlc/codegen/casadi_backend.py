@@ -27,6 +27,11 @@ How blocks become kernels (`plan`):
   block is treated as nonlinear (Newton then reports the failure with the
   block's location). A numerically singular A gives inf/NaN values, which
   the runtime rejects like any NaN derivative.
+  A larger linear block whose tearing (structure/tearing.py) leaves at most
+  `SYMBOLIC_LINEAR_MAX` tearing variables is solved the same way on the
+  torn system: A and b of the residual equations with the other unknowns
+  substituted, then those unknowns from the solved tearing variables (a
+  drive train's inertias tied by a gear: 11 unknowns, 1 tearing variable).
 * Every other block (algebraic loops, scalar nonlinear equations) becomes a
   `LoopStep`: a residual kernel r(z) = lhs - rhs and its analytic Jacobian
   kernel dr/dz (casadi `jacobian`, written row-major), solved by
@@ -429,6 +434,48 @@ def _symbolic_linear(scope: _Scope, block: Block, slots: list[int]) -> list[ca.S
     return [sol[k] for k in range(n)]
 
 
+def _torn_symbolic_linear(scope: _Scope, block: Block, slots: list[int],
+                          torn: Tearing) -> list[ca.SX] | None:
+    """The unknowns of a linear block through its tearing, as expressions (in
+    `slots` order), or None if the torn system is not linear in the tearing
+    variables (or structurally singular)."""
+    index = scope.index
+    tear_slots = [index.slot(v) for v in torn.tearing]
+    n = len(tear_slots)
+    z = ca.SX.sym("z", n)
+    saved = {s: scope.v_bound.get(s) for s in slots}
+    main_converter = scope.converter
+    scope.converter = SXConverter(scope.resolve, scope.t)  # its memo holds z-dependent nodes
+    assigned: list[tuple[int, ca.SX]] = []
+    for k, s in enumerate(tear_slots):
+        scope.v_bound[s] = z[k]
+    try:
+        for var, e in torn.assigned:
+            sx = scope.convert(e)
+            slot = index.slot(var)
+            scope.v_bound[slot] = sx
+            assigned.append((slot, sx))
+        r = ca.vertcat(*(_BIN(ca.OP_SUB, scope.convert(eq.lhs), scope.convert(eq.rhs))
+                         for eq in torn.residuals))
+    finally:
+        scope.converter = main_converter
+        for s, old in saved.items():
+            if old is None:
+                scope.v_bound.pop(s, None)
+            else:
+                scope.v_bound[s] = old
+    a = ca.jacobian(r, z)
+    if ca.depends_on(a, z) or ca.sprank(a.sparsity()) < n:
+        return None
+    b = ca.substitute(r, z, ca.DM.zeros(n))
+    sol = ca.solve(a, -b)
+    value = {s: sol[k] for k, s in enumerate(tear_slots)}
+    if assigned:
+        others = ca.substitute([sx for _, sx in assigned], [z], [sol])
+        value.update((slot, sx) for (slot, _), sx in zip(assigned, others))
+    return [value[s] for s in slots]
+
+
 # ---------------------------------------------------------------- planning
 
 
@@ -460,6 +507,8 @@ def _block_kind(block: Block) -> str:
         return "explicit"
     if block.linear and len(block.unknowns) <= SYMBOLIC_LINEAR_MAX:
         return "linear"
+    if block.linear and TEARING:
+        return "torn linear"  # symbolic when its tearing is small (_explicit_values)
     return "loop"
 
 
@@ -613,6 +662,11 @@ class _Planner:
         if kind == "explicit":
             assert block.solution is not None
             return [scope.convert(block.solution)]
+        if kind == "torn linear":
+            torn = tear(block)
+            if torn is None or len(torn.tearing) > SYMBOLIC_LINEAR_MAX:
+                return None
+            return _torn_symbolic_linear(scope, block, slots, torn)
         return _symbolic_linear(scope, block, slots)
 
     def _flush(self) -> None:
@@ -1097,11 +1151,13 @@ def parameter_only_blocks(model: CausalModel, index: _Index,
     slots: set[int] = set()
     for k, block in enumerate(model.blocks):
         sol = block.solution
-        if sol is None or len(block.unknowns) != 1 or depends_on_time(sol) or \
-                _opaque_call(block, model.functions) is not None:
+        if sol is None or len(block.unknowns) != 1:
             continue
+        # the reads first: they are remembered for the planner, and most blocks
+        # read a state (walking for time only then would cost a second walk)
         if all(var.name in index.param or index.var.get((var.name, var.der)) in slots
-               for var in reads(block)):
+               for var in reads(block)) and not depends_on_time(sol) and \
+                _opaque_call(block, model.functions) is None:
             constant.add(k)
             slots.add(index.slot(block.unknowns[0]))
     return constant

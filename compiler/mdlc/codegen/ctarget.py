@@ -145,6 +145,7 @@ def _block_comments(number: int, total: int, block: Block, kind: str, init: bool
     if kind == "explicit" and len(block.unknowns) == 1 and len(block.equations) == 1:
         return [f"{label}: {var_name(block.unknowns[0])} from {_equation_text(block.equations[0])}"]
     how = {"explicit": "explicit", "linear": "linear, solved symbolically",
+           "torn linear": "linear, solved symbolically through its tearing",
            "loop": "solved by Newton iteration"}[kind]
     lines = [f"{label}: {_unknowns_text(block)} ({how}) from"]
     shown = block.equations[:8]
