@@ -237,3 +237,45 @@ def test_rows_at_fixed_strides_need_no_table():
         for j in range(count):
             assert broken[first + j] == tuple(a + d * j for a, d in zip(broken[first], strides))
     assert _runs(rows[:MIN_RUN - 1]) == ([], list(range(MIN_RUN - 1)))
+
+
+PACKED_TEXT = """
+model Packed
+  parameter Integer N = 150;
+  parameter Real third = 1/3 "a \\"quoted\\" text: \u00fc, */ and ??=";
+  parameter Real tiny = 1e-300;
+  parameter Real big = 1/3 * 1e300;
+  Real x[N](each start = 1, each fixed = true) "states \u00fc";
+equation
+  for i in 1:N loop
+    der(x[i]) = -third * i * x[i] + tiny + big * 1e-300;
+  end for;
+end Packed;
+"""
+
+
+@pytest.mark.skipif(GCC is None, reason="gcc not found")
+def test_packed_tables_unpack_to_the_same_names_and_values(tmp_path, monkeypatch):
+    # the split build takes the tables packed into string literals (ctarget,
+    # PACKED_TABLES_MIN, forced here): names, units, descriptions and the exact
+    # parameter defaults (the results depend on them) must come out as from the
+    # struct initializers of the single translation unit
+    from mdlc import build
+    from mdlc.codegen import ctarget
+    monkeypatch.setattr(ctarget, "PACKED_TABLES_MIN", 0)
+    c = compiled(PACKED_TEXT, "Packed", until="codegen")
+    assert "static const char var_text[]" in c.sources["model.c"]
+    outputs = []
+    for label, split in (("one", 10**12), ("halves", 0)):
+        monkeypatch.setattr(build, "SPLIT_BYTES", split)
+        exe = build_executable(c.sources, tmp_path / label, cache=False)
+        csv = tmp_path / f"{label}.csv"
+        listed = subprocess.run([str(exe), "--list-vars"], check=True, capture_output=True,
+                                text=True).stdout
+        subprocess.run([str(exe), "--quiet", "--stop-time", "0.5", "--output", str(csv)],
+                       check=True, capture_output=True, text=True)
+        outputs.append((listed, csv.read_bytes()))
+    assert outputs[0] == outputs[1]
+    assert "parameter\tthird\t0.333333333333333\t" in outputs[0][0]
+    assert 'a "quoted" text: \u00fc, */ and ??=' in outputs[0][0]
+    assert "variable\tx[150]\t\tstates \u00fc" in outputs[0][0]

@@ -414,6 +414,32 @@ def _param_rows(rows: list[dict[str, Any]]) -> str:
                    f"{r['default']}, {r['kind']}, {c_string(r['binding'])}}},\n" for r in rows)
 
 
+# From this many table rows (variables + parameters) on, model.c also carries
+# the tables packed into two string literals, for the split build (build.py,
+# MDLC_PART 2): gcc parses one long literal about 7x faster than as many struct
+# initializers (2.4 s -> 0.35 s for the 68 000 variables of N = 4000).
+PACKED_TABLES_MIN = 2000
+_PARAM_KIND_NUMBER = {"MDLC_PARAM_FREE": 0, "MDLC_PARAM_COMPUTED": 1,
+                      "MDLC_PARAM_STRUCTURAL": 2, "MDLC_PARAM_CONSTANT": 3}
+
+
+def _packed(fields_of_rows) -> str:
+    """Rows of text fields as C literal lines, every field ended by a NUL (written
+    \\000 in its own literal: an octal escape never takes the next field's digits)."""
+    quote = _repeated_text_quoter()
+    return "".join("    " + "".join(quote(f) + '"\\000"' for f in fields) + "\n"
+                   for fields in fields_of_rows)
+
+
+def _packed_vars(rows: list[dict[str, str]]) -> str:
+    return _packed((r["name"], r["unit"], r["description"]) for r in rows)
+
+
+def _packed_params(rows: list[dict[str, Any]]) -> str:
+    return _packed((r["name"], r["unit"], r["description"], r["default"],
+                    str(_PARAM_KIND_NUMBER[r["kind"]]), r["binding"]) for r in rows)
+
+
 def _repeated_text_quoter():
     """c_string, remembering its results: units and descriptions repeat across a
     component array."""
@@ -575,6 +601,9 @@ def context(model: CausalModel) -> dict[str, Any]:
         "param_rows": _param_rows(params or [{"name": "", "unit": "", "description": "",
                                               "default": "0.0", "kind": "MDLC_PARAM_CONSTANT",
                                               "binding": ""}]),
+        "packed_tables": (packed := len(vars_) + len(params) >= PACKED_TABLES_MIN),
+        "var_packed": _packed_vars(vars_) if packed else "",
+        "param_packed": _packed_params(params) if packed else "",
         "csv_same_as": _number_rows(same) if (same := _csv_same_as(model, index)) else None,
         "state_var_index": _number_rows(state_slots) or ["0,"],
         "der_var_index": _number_rows(der_slots) or ["0,"],
