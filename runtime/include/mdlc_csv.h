@@ -1,8 +1,9 @@
 /*
  * mdlc_csv.h - result file writer in the format of the MSL reference
  * results: a header of double-quoted names ("time", then every model
- * variable), then one row per output time, numbers as %.15g. Every row is
- * flushed, so a run that fails keeps all rows written before the failure.
+ * variable, or the chosen ones: mdlc_csv_open_columns), then one row per
+ * output time, numbers as %.15g. Every row is flushed, so a run that fails
+ * keeps all rows written before the failure.
  *
  * Return codes: MDLC_OK, or MDLC_ERROR (reported) when the file cannot be
  * opened or written.
@@ -18,6 +19,8 @@ typedef struct {
     FILE *f;
     const char *path; /* as given; "-" is stdout */
     int n_cols;       /* values per row after time */
+    int *columns;     /* the v index of each written value; NULL: all, in order */
+    int *position;    /* with columns: the row position of each v index, -1 when left out */
     long rows;        /* data rows written */
     double last_time; /* time of the last row */
     char *buf;        /* one row's text */
@@ -27,7 +30,11 @@ typedef struct {
 
 /* Create path ("-": stdout) and write the header for model's variables. */
 int mdlc_csv_open(mdlc_csv *c, const char *path, const mdlc_model *model);
-/* Write the row: t, v[0..n_cols-1]. */
+/* The same for the n_columns variables columns[] (v indices, ascending) only:
+ * the CSV writes those columns, in that order. */
+int mdlc_csv_open_columns(mdlc_csv *c, const char *path, const mdlc_model *model,
+                          const int *columns, int n_columns);
+/* Write the row: t, then v[0..n_vars-1] (or the chosen columns of v). */
 int mdlc_csv_write_row(mdlc_csv *c, double t, const double *v);
 /* Close the file (stdout is only flushed). */
 int mdlc_csv_close(mdlc_csv *c);

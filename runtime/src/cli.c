@@ -20,14 +20,15 @@
 
 enum {
     O_START, O_STOP, O_INTERVAL, O_TOL, O_SOLVER, O_STEP, /* numbers up to O_TOL, and O_STEP */
-    O_PARAM, O_OUTPUT, O_QUIET, O_LIST, O_HELP, O_STATS
+    O_PARAM, O_OUTPUT, O_QUIET, O_LIST, O_HELP, O_STATS, O_VARS
 };
 static const struct {
     const char *name;
     int has_value;
 } options[] = {{"start-time", 1}, {"stop-time", 1}, {"interval", 1}, {"tolerance", 1},
                {"solver", 1},     {"step", 1},      {"param", 1},    {"output", 1},
-               {"quiet", 0},      {"list-vars", 0}, {"help", 0},   {"stats", 0}};
+               {"quiet", 0},      {"list-vars", 0}, {"help", 0},   {"stats", 0},
+               {"vars", 1}};
 static const char *const kind_names[] = {"free", "computed", "structural", "constant"};
 
 static int usage_error(const char *fmt, ...)
@@ -55,6 +56,9 @@ static void print_help(const mdlc_model *m, const char *prog)
            "  --step H            step of fixed-step solvers (default: the interval)\n"
            "  --param NAME=VALUE  set a free parameter (repeatable, see --list-vars)\n"
            "  --output FILE.csv   result file (default %s_res.csv, - for stdout)\n"
+           "  --vars LIST         write only these variables (after time): names or\n"
+           "                      patterns, comma-separated, * for any characters\n"
+           "                      (e.g. 'C[*].v,der(*)'); default: all\n"
            "  --quiet             no progress line\n"
            "  --stats             print the solver's counters to stderr at the end\n"
            "  --list-vars         list variables and parameters, then exit\n"
@@ -183,6 +187,70 @@ static void list_vars(const mdlc_model *m, const double *p)
     }
 }
 
+/* name matches pattern, where * stands for any (possibly empty) run of characters */
+static int glob_match(const char *pattern, size_t plen, const char *name)
+{
+    const char *star = NULL, *resume = NULL;
+    size_t k = 0;
+    while (*name) {
+        if (k < plen && pattern[k] == '*') {
+            star = pattern + ++k;
+            resume = name;
+        } else if (k < plen && pattern[k] == *name) {
+            k++;
+            name++;
+        } else if (star) {
+            k = (size_t)(star - pattern);
+            name = ++resume;
+        } else {
+            return 0;
+        }
+    }
+    while (k < plen && pattern[k] == '*')
+        k++;
+    return k == plen;
+}
+
+/* The v indices of the variables --vars names (list: comma-separated names or
+ * patterns), ascending, into *columns; their number, or -1 after an error
+ * (a pattern that matches nothing, an empty list). */
+static int select_columns(const mdlc_model *m, const char *list, int **columns)
+{
+    int n = 0;
+    char *chosen = calloc((size_t)m->n_vars + 1, 1);
+    *columns = malloc(sizeof(int) * ((size_t)m->n_vars + 1));
+    if (!chosen || !*columns) {
+        free(chosen);
+        usage_error("out of memory");
+        return -1;
+    }
+    for (const char *p = list; ; p++) {
+        size_t len = strcspn(p, ",");
+        int matched = 0;
+        for (int i = 0; i < m->n_vars && len > 0; i++)
+            if (glob_match(p, len, m->vars[i].name)) {
+                matched = 1;
+                chosen[i] = 1;
+            }
+        if (!matched) {
+            free(chosen);
+            if (len == 0)
+                usage_error("--vars: an empty name in '%s'", list);
+            else
+                usage_error("--vars: no variable matches '%.*s' (see --list-vars)", (int)len, p);
+            return -1;
+        }
+        p += len;
+        if (*p == '\0')
+            break;
+    }
+    for (int i = 0; i < m->n_vars; i++)
+        if (chosen[i])
+            (*columns)[n++] = i;
+    free(chosen);
+    return n;
+}
+
 static void print_stats(const mdlc_solver_stats *st)
 {
     fprintf(stderr, "statistics:\n");
@@ -208,7 +276,7 @@ static void print_stats(const mdlc_solver_stats *st)
 static int run(const mdlc_model *m, int argc, char **argv, double *p)
 {
     mdlc_sim_options o;
-    const char *output = NULL;
+    const char *output = NULL, *vars = NULL;
     int list = 0, want_stats = 0;
     mdlc_solver_stats stats;
     mdlc_sim_default_options(m, &o);
@@ -250,6 +318,7 @@ static int run(const mdlc_model *m, int argc, char **argv, double *p)
             o.step = d;
             break;
         case O_OUTPUT: output = value; break;
+        case O_VARS: vars = value; break;
         case O_QUIET: o.quiet = 1; break;
         case O_STATS: want_stats = 1; break;
         case O_LIST: list = 1; break;
@@ -279,11 +348,18 @@ static int run(const mdlc_model *m, int argc, char **argv, double *p)
         return 0;
     }
 
+    int *columns = NULL, n_columns = -1;
+    if (vars && (n_columns = select_columns(m, vars, &columns)) < 0) {
+        free(columns);
+        return 1;
+    }
     char *def = NULL;
     if (!output) {
         def = malloc(strlen(m->name) + sizeof "_res.csv");
-        if (!def)
+        if (!def) {
+            free(columns);
             return usage_error("out of memory");
+        }
         sprintf(def, "%s_res.csv", m->name);
         output = def;
     }
@@ -291,7 +367,7 @@ static int run(const mdlc_model *m, int argc, char **argv, double *p)
     int rc = 1;
     if (want_stats)
         o.stats = &stats;
-    if (mdlc_csv_open(&csv, output, m) == MDLC_OK) {
+    if (mdlc_csv_open_columns(&csv, output, m, columns, n_columns) == MDLC_OK) {
         rc = mdlc_sim_run(m, &o, p, &csv) == MDLC_OK ? 0 : 2;
         if (mdlc_csv_close(&csv) != MDLC_OK)
             rc = 2;
@@ -299,6 +375,7 @@ static int run(const mdlc_model *m, int argc, char **argv, double *p)
             print_stats(&stats);
     }
     free(def);
+    free(columns);
     return rc;
 }
 

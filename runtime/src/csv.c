@@ -193,13 +193,18 @@ static void free_rows(mdlc_csv *c)
 {
     free(c->buf);
     free(c->cell);
+    free(c->columns);
+    free(c->position);
     c->buf = NULL;
     c->cell = NULL;
+    c->columns = NULL;
+    c->position = NULL;
 }
 
-/* the text of v[i] at s when the model says it repeats an earlier column and
- * the value agrees; returns its length, or -1 to format it */
-static int copy_same(const mdlc_csv *c, const char *row, char *s, const double *v, int i)
+/* the text of v[i], the value at row position k, at s when the model says it
+ * repeats an earlier column (written in this row) and the value agrees;
+ * returns its length, or -1 to format it */
+static int copy_same(const mdlc_csv *c, const char *row, char *s, const double *v, int i, int k)
 {
     int j = c->same_as[i];
     if (j == -1)
@@ -209,6 +214,9 @@ static int copy_same(const mdlc_csv *c, const char *row, char *s, const double *
         j = -j - 2;
     if (j < 0 || j >= i)
         return -1;
+    int pj = c->position ? c->position[j] : j; /* where v[j] is in this row */
+    if (pj < 0 || pj >= k)
+        return -1;
     uint64_t a, b;
     memcpy(&a, &v[i], sizeof a);
     memcpy(&b, &v[j], sizeof b);
@@ -216,8 +224,8 @@ static int copy_same(const mdlc_csv *c, const char *row, char *s, const double *
         b ^= UINT64_C(1) << 63;
     if (a != b)
         return -1;
-    const char *t = row + c->cell[j];
-    int len = c->cell[j + 1] - c->cell[j] - 1; /* without the comma after it */
+    const char *t = row + c->cell[pj];
+    int len = c->cell[pj + 1] - c->cell[pj] - 1; /* without the comma after it */
     if (!negative) {
         memcpy(s, t, (size_t)len);
         return len;
@@ -233,16 +241,36 @@ static int copy_same(const mdlc_csv *c, const char *row, char *s, const double *
 
 int mdlc_csv_open(mdlc_csv *c, const char *path, const mdlc_model *model)
 {
+    return mdlc_csv_open_columns(c, path, model, NULL, -1);
+}
+
+int mdlc_csv_open_columns(mdlc_csv *c, const char *path, const mdlc_model *model,
+                          const int *columns, int n_columns)
+{
     memset(c, 0, sizeof *c);
     c->path = path;
-    c->n_cols = model->n_vars;
+    c->n_cols = columns ? n_columns : model->n_vars;
 #ifdef FAST_G15
     pow10_init();
 #endif
     c->buf = malloc((size_t)(c->n_cols + 1) * CELL_MAX + 2);
     c->same_as = model->csv_same_as;
     c->cell = c->same_as ? malloc(sizeof(int) * (size_t)(c->n_cols + 1)) : NULL;
-    if (!c->buf || (c->same_as && !c->cell)) {
+    int out_of_memory = !c->buf || (c->same_as && !c->cell);
+    if (columns && !out_of_memory) {
+        c->columns = malloc(sizeof(int) * (size_t)(n_columns > 0 ? n_columns : 1));
+        c->position = malloc(sizeof(int) * (size_t)(model->n_vars > 0 ? model->n_vars : 1));
+        out_of_memory = !c->columns || !c->position;
+        if (!out_of_memory) {
+            for (int i = 0; i < model->n_vars; i++)
+                c->position[i] = -1;
+            for (int k = 0; k < n_columns; k++) {
+                c->columns[k] = columns[k];
+                c->position[columns[k]] = k;
+            }
+        }
+    }
+    if (out_of_memory) {
         mdlc_report(MDLC_ERROR, "out of memory for the rows of '%s'", path);
         free_rows(c);
         return MDLC_ERROR;
@@ -254,9 +282,9 @@ int mdlc_csv_open(mdlc_csv *c, const char *path, const mdlc_model *model)
         return MDLC_ERROR;
     }
     put_quoted(c->f, "time");
-    for (int i = 0; i < model->n_vars; i++) {
+    for (int k = 0; k < c->n_cols; k++) {
         fputc(',', c->f);
-        put_quoted(c->f, model->vars[i].name);
+        put_quoted(c->f, model->vars[c->columns ? c->columns[k] : k].name);
     }
     fputc('\n', c->f);
     return fflush(c->f) == 0 && !ferror(c->f) ? MDLC_OK : write_failed(c);
@@ -267,17 +295,18 @@ int mdlc_csv_write_row(mdlc_csv *c, double t, const double *v)
     char *s = c->buf;
     s += mdlc_format_g15(s, t);
     if (c->same_as) {
-        for (int i = 0; i < c->n_cols; i++) {
+        for (int k = 0; k < c->n_cols; k++) {
+            int i = c->columns ? c->columns[k] : k;
             *s++ = ',';
-            c->cell[i] = (int)(s - c->buf);
-            int len = copy_same(c, c->buf, s, v, i);
+            c->cell[k] = (int)(s - c->buf);
+            int len = copy_same(c, c->buf, s, v, i, k);
             s += len >= 0 ? len : mdlc_format_g15(s, v[i]);
         }
         c->cell[c->n_cols] = (int)(s - c->buf) + 1;
     } else {
-        for (int i = 0; i < c->n_cols; i++) {
+        for (int k = 0; k < c->n_cols; k++) {
             *s++ = ',';
-            s += mdlc_format_g15(s, v[i]);
+            s += mdlc_format_g15(s, v[c->columns ? c->columns[k] : k]);
         }
     }
     *s++ = '\n';

@@ -152,3 +152,23 @@ def test_library_folder_and_model_selection(tmp_path):
     # 3 A into the composite's port: through its resistor, 6 V across it
     assert abs(res["leak.R.v"][-1] - 6.0) < 1e-12
     assert abs(res["leak.p.i"][-1] - 3.0) < 1e-12
+
+
+def test_vars_writes_only_the_chosen_columns(tmp_path):
+    """--vars: names and * patterns, the model's column order, the same values as
+    the full result (aliases of left-out columns included); a pattern that matches
+    nothing is a command-line error."""
+    from mdlc.resultfile import read_csv
+    model = EXAMPLES / "Electrical" / "RLC.mdl"
+    full_csv, some_csv = tmp_path / "full.csv", tmp_path / "some.csv"
+    assert mdlc("simulate", model, "--quiet", "--output", full_csv).returncode == 0
+    proc = mdlc("simulate", model, "--quiet", "--vars", "L.*,C.v,der(*)", "--output", some_csv)
+    assert proc.returncode == 0, proc.stderr
+    full, some = read_csv(full_csv), read_csv(some_csv)
+    want = [n for n in full.names if n.startswith("L.") or n == "C.v" or n.startswith("der(")]
+    assert some.names == want and "C.v" in want and "L.v" in want
+    for name in want:
+        assert list(some[name]) == list(full[name]), name
+    proc = mdlc("simulate", model, "--quiet", "--vars", "C.v,Q.*", "--output", some_csv)
+    assert proc.returncode == 1
+    assert "no variable matches 'Q.*'" in proc.stderr

@@ -48,8 +48,9 @@ static uint64_t next(void)
 /* whole rows through the writer (repeated values, negatives of earlier ones,
  * zeros of both signs, NaNs), without and with the model's csv_same_as hints
  * (which name the earlier column a value repeats, and are sometimes wrong
- * here): exactly the bytes of printf's rows */
-static void rows_with_repeats(int hinted)
+ * here), all columns or a selection (which leaves out some of the columns
+ * the hints name): exactly the bytes of printf's rows */
+static void rows_with_repeats(int hinted, int selected)
 {
     enum { N = 300, ROWS = 40 };
     static mdlc_var_info vars[N];
@@ -70,7 +71,15 @@ static void rows_with_repeats(int hinted)
         hint[i] = -1;
     const char *path = "test_csv_rows.csv";
     mdlc_csv csv;
-    CHECK(mdlc_csv_open(&csv, path, &m) == MDLC_OK);
+    static int columns[N];
+    int n_columns = 0;
+    for (int i = 0; i < N; i++)
+        if (i % 3 != 1)
+            columns[n_columns++] = i;
+    if (selected)
+        CHECK(mdlc_csv_open_columns(&csv, path, &m, columns, n_columns) == MDLC_OK);
+    else
+        CHECK(mdlc_csv_open(&csv, path, &m) == MDLC_OK);
     static char want[ROWS][N * 32];
     double v[N];
     for (int r = 0; r < ROWS; r++) {
@@ -94,7 +103,8 @@ static void rows_with_repeats(int hinted)
                 v[i] = (next() % 2) ? NAN : -NAN;
             else
                 v[i] = (double)(int64_t)(next() % 2001 - 1000) / 7.0 + t; /* shared across rows */
-            w += sprintf(w, ",%.15g", v[i]);
+            if (!selected || i % 3 != 1)
+                w += sprintf(w, ",%.15g", v[i]);
         }
         strcat(w, "\n");
         CHECK(mdlc_csv_write_row(&csv, t, v) == MDLC_OK);
@@ -104,6 +114,9 @@ static void rows_with_repeats(int hinted)
     CHECK(f != NULL);
     static char line[N * 32];
     CHECK(fgets(line, sizeof line, f) != NULL); /* the header */
+    const char *head = selected ? "\"time\",\"x0\",\"x2\",\"x3\",\"x5\","
+                                : "\"time\",\"x0\",\"x1\",\"x2\",";
+    CHECK(strncmp(line, head, strlen(head)) == 0);
     for (int r = 0; r < ROWS; r++) {
         CHECK(fgets(line, sizeof line, f) != NULL);
         if (strcmp(line, want[r]) != 0 && mismatches++ < 10)
@@ -152,8 +165,10 @@ int main(void)
         same(sin((double)i) * 1e-3);
     }
     CHECK(mdlc_csv_close(&csv) == MDLC_OK);
-    rows_with_repeats(0);
-    rows_with_repeats(1);
+    rows_with_repeats(0, 0);
+    rows_with_repeats(1, 0);
+    rows_with_repeats(0, 1);
+    rows_with_repeats(1, 1);
     CHECK(mismatches == 0);
     return CHECK_DONE("test_csv");
 }
