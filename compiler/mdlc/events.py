@@ -87,6 +87,32 @@ def _when_assigned(flat: FlatModel, whens: list[WhenClause]) -> list[str]:
     return list(owner)
 
 
+def _has_event_parts(e: fx.Expr) -> bool:
+    """Does e contain a relation or an event operator? One walk by type (a hot
+    path: every equation of the model)."""
+    stack = [e]
+    pop, push = stack.pop, stack.append
+    while stack:
+        n = pop()
+        t = type(n)
+        if t is fx.Var or t is fx.Num:
+            continue
+        if t is fx.BinOp:
+            push(n.left)  # type: ignore[union-attr]
+            push(n.right)  # type: ignore[union-attr]
+        elif t is fx.Neg:
+            push(n.operand)  # type: ignore[union-attr]
+        elif t is fx.Compare:
+            return True
+        elif t is fx.Call:
+            if n.func in _EVENT_CALLS:  # type: ignore[union-attr]
+                return True
+            stack.extend(n.args)  # type: ignore[union-attr]
+        else:
+            stack.extend(fx.children(n))
+    return False
+
+
 class _Rewriter:
     def __init__(self, flat: FlatModel, known: set[str]):
         self.flat = flat
@@ -122,8 +148,7 @@ class _Rewriter:
     # ---- expressions
 
     def expr(self, e: fx.Expr, span: Span | None) -> fx.Expr:
-        if not any(type(n) is fx.Compare or (type(n) is fx.Call and n.func in _EVENT_CALLS)
-                   for n in fx.walk(e)):
+        if not _has_event_parts(e):
             return e  # the common case: nothing to rewrite, keep the very same object
         return self._rewrite(e, span, False)
 

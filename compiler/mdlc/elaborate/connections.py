@@ -174,7 +174,7 @@ class Connections:
     # ------------------------------------------------------------ terminal graphs
 
     def _branches(self, inst: Inst, exp: Expanded, own_equations: list[FlatEquation]) -> None:
-        edges = []
+        edges: list[tuple] = []  # (domain, from, to, across, through, span) of each branch
         for br, scope in exp.branches:
             ctx = self._ctx(inst, scope)
             across = self._branch_var(br.across, ctx)
@@ -190,16 +190,23 @@ class Connections:
             domains = {self.terminals[t].domain for t in ends if t != REFERENCE}
             if len(domains) != 1:
                 raise MdlcError("a branch must join terminals of one energy domain", br.span)
-            domain = domains.pop()
-            edges.append(Edge(inst.path, domain, ends[0], ends[1], across, through,
-                              ElementKind.DISSIPATOR, br.span))
+            edges.append((domains.pop(), ends[0], ends[1], across, through, br.span))
         incid = [_names(e) for e in own_equations]
-        partners = _transformer_partners(edges, incid, self.variables)
-        for edge in edges:
-            kind = _classify(edge, edges, incid, self.variables)
-            self.edges.append(Edge(edge.component, edge.domain, edge.from_terminal,
-                                   edge.to_terminal, edge.across, edge.through, kind, edge.span,
-                                   partners.get(edge.across, "")))
+        # the classes depend only on the shape of the component's equations (names
+        # relative to the component, derivative flags, the variables' kinds): the
+        # instances of one class mostly share it, so it is classified once
+        prefix = inst.path + "." if inst.path else ""
+        shape = _edge_shape(prefix, edges, incid, self.variables)
+        classes = self.edge_classes.get(shape)
+        if classes is None:
+            unclassified = [Edge(inst.path, *e[:5], ElementKind.DISSIPATOR, e[5]) for e in edges]
+            partners = _transformer_partners(unclassified, incid, self.variables)
+            classes = self.edge_classes[shape] = tuple(
+                (_classify(edge, unclassified, incid, self.variables),
+                 _relative(prefix, partners.get(edge.across, ""))) for edge in unclassified)
+        for (domain, start, end, across, through, span), (kind, partner) in zip(edges, classes):
+            self.edges.append(Edge(inst.path, domain, start, end, across, through, kind, span,
+                                   _absolute(prefix, partner)))
 
     def _branch_var(self, ref: ast.NameRef, ctx: Ctx) -> str:
         v = self.flatten(ref, ctx)
@@ -261,6 +268,37 @@ def _names(eq: FlatEquation) -> dict[str, bool]:
         elif t is fx.If:
             stack += (n.cond, n.then, n.orelse)
     return names
+
+
+def _relative(prefix: str, name: str) -> str:
+    """A name relative to the component with that prefix; '\0' marks one outside it."""
+    return name[len(prefix):] if name.startswith(prefix) else "\0" + name
+
+
+def _absolute(prefix: str, rel: str) -> str:
+    return rel[1:] if rel.startswith("\0") else prefix + rel
+
+
+def _edge_shape(prefix: str, edges: list[tuple], incid: list[dict[str, bool]],
+                variables: dict[str, FlatVariable]) -> tuple:
+    """What _classify and _transformer_partners read, with the component's names
+    made relative: equal shapes give equal edge classes (a hot path: no calls)."""
+    n = len(prefix)
+    get = variables.get
+    shape: list = []
+    for _, _, _, across, through, _ in edges:
+        for name in (across, through):
+            var = get(name)
+            shape.append(name[n:] if name.startswith(prefix) else "\0" + name)
+            shape.append(None if var is None else (var.variability, var.causality))
+    for s in incid:
+        shape.append(len(s))
+        for name, der in s.items():
+            var = get(name)
+            shape.append(name[n:] if name.startswith(prefix) else "\0" + name)
+            shape.append(der)
+            shape.append(None if var is None else (var.variability, var.causality))
+    return (len(edges), *shape)
 
 
 def _classify(edge: Edge, edges: list[Edge], incid: list[dict[str, bool]],

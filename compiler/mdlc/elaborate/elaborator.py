@@ -50,6 +50,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         self.expanded: dict[int, Expanded] = {}
         self.declared_types: dict[tuple[int, int], tuple] = {}  # see _declared_type
         self.unmodified_variables: dict[tuple[int, int], tuple] = {}  # see _variable
+        self.plain_variables: dict[int, tuple] = {}  # see child
         self.variables: dict[str, FlatVariable] = {}
         self.terminals: dict[str, Terminal] = {}
         self.edges: list[Edge] = []
@@ -63,6 +64,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         self.domains: dict[str, Domain] = {}
         self.binding_equations: dict[str, list[FlatEquation]] = {}
         self.connector_domain: dict[int, Domain | None] = {}
+        self.edge_classes: dict[tuple, tuple] = {}  # see Connections._branches
         self.choices: list[ReplaceableChoice] = []
         # signal connections for the causality check: (var a, var b, scope, span), where
         # scope is the path of the component whose equation section has the connect
@@ -245,6 +247,14 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         assert inst.expanded is not None
         decl, scope = inst.expanded.by_name[name]  # KeyError: no such element
         path = f"{inst.path}.{name}" if inst.path else name
+        plain = self.plain_variables.get(id(decl))
+        if plain is not None and plain[0] is scope and not _modified(inst.mod, decl):
+            # a scalar variable without modifiers: the same in every instance of the class
+            _, cls, builtin, prefixes, attrs = plain
+            node = Inst(path, cls, _NO_MOD, decl, scope, builtin, attrs, prefixes)
+            self._variable(node, decl)
+            inst.children[name] = node
+            return node
         if path in self.declaring:
             raise MdlcError(f"'{path}' depends on itself", span or decl.span)
         self.declaring.add(path)
@@ -253,6 +263,11 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         finally:
             self.declaring.discard(path)
         inst.children[name] = node
+        if type(node) is Inst and node.builtin is not None and node.mod is _NO_MOD and \
+                decl.condition is None and decl.modification is None and not decl.replaceable \
+                and not _modified(inst.mod, decl):
+            self.plain_variables[id(decl)] = (scope, node.cls, node.builtin, node.prefixes,
+                                              node.attrs)
         return node
 
     def _declare(self, parent: Inst, decl: ast.Component, scope: ClassNode, path: str) -> Node:
@@ -1074,6 +1089,18 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             raise MdlcError(f"experiment StopTime ({stop:g}) must be after StartTime "
                             f"({start:g})", ann.span if ann else None)
         return Experiment(start, stop, values.get("Interval"), values.get("Tolerance", 1e-6))
+
+
+def _modified(parent_mod: Mod, decl: ast.Component) -> bool:
+    """Does the parent's modifier reach the declaration: modify it, or redeclare the
+    class its type name starts with?"""
+    sub = parent_mod.sub
+    if not sub:
+        return False
+    if decl.name in sub:
+        return True
+    first = sub.get(decl.type_name.parts[0].ident)
+    return first is not None and first.redeclare is not None
 
 
 def _join(prefix: str, name: str) -> str:
