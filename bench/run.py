@@ -60,6 +60,7 @@ class Run:
     sim_wall: float = 0.0
     sim_cpu: float = 0.0
     sim_rss_mb: float = 0.0
+    sim_vars_wall: float = float("nan")  # the simulator writing only RC_VARS (RCCircuit)
     error: str = ""
 
     @property
@@ -119,6 +120,9 @@ def mdlc_env() -> dict[str, str]:
     return dict(os.environ, PYTHONPATH=str(ROOT / "compiler"))
 
 
+RC_VARS = "C[*].v"  # the states: what the peers' APIs return
+
+
 def measure_mdlc(name: str, n: int, folder: Path, opt: str = "1", timeout: float = 300) -> Run:
     run = Run(name, n)
     model = sized_model(name, n, folder)
@@ -141,6 +145,12 @@ def measure_mdlc(name: str, n: int, folder: Path, opt: str = "1", timeout: float
             return run
         run.sim_cpu = _cpu_time(err)
         run.states = _count_states(exe)
+        if name == "RCCircuit":  # the same run writing the capacitor voltages only
+            rc, _, _, wall, _ = run_measured(
+                [str(exe), "--quiet", "--vars", RC_VARS, "--output", str(folder / "vars.csv")],
+                timeout)
+            if rc == 0:
+                run.sim_vars_wall = wall
     except subprocess.TimeoutExpired:
         run.error = f"timed out after {timeout:.0f} s"
     return run
@@ -353,15 +363,22 @@ def main() -> None:
             "The RC circuit scaling benchmark (`bench/RCCircuit.mdl`): a 10 Hz `Blocks.Sine` drives a "
             "`SignalVoltage`; N resistors in series (R_k = 1/k), a capacitor (C_k = 1/k^2, v_k(0) = k) "
             "from each resistor's right node to ground; 0 to 10 s, output every 10 ms, tolerance 1e-6. "
-            "Total = `mdlc build` (fresh process, no cache) + the simulator run, wall time.", "",
-            "| N | mdlc total s | goal s | " + " | ".join(peers.PEERS) + " | published (128-thread EPYC) |",
-            "|---|---|---|" + "---|" * len(peers.PEERS) + "---|"]
+            "Total = `mdlc build` (fresh process, no cache) + the simulator run, wall time; the "
+            "simulator writes every variable (17 per section: 310 MB of CSV at N = 1000). The "
+            f"next column is the same build with the simulator writing the states alone "
+            f"(`--vars '{RC_VARS}'`), as the peers' APIs return them.", "",
+            "| N | mdlc total s | states only | goal s | " + " | ".join(peers.PEERS) +
+            " | published (128-thread EPYC) |",
+            "|---|---|---|---|" + "---|" * len(peers.PEERS) + "---|"]
     for n in rc_sizes:
         r = rc_runs.get(n)
         total = f"**{r.total:.2f}**" if r else "failed"
+        lean = f"{r.build_wall + r.sim_vars_wall:.2f}" if r and r.sim_vars_wall == r.sim_vars_wall \
+            else "-"
         goal = f"{RC_GOALS[n]:.0f}" if n in RC_GOALS else ("30 (build)" if n == 10000 else "-")
         cells = [peer_rows.get(n, {}).get(p, "not run") for p in peers.PEERS]
-        out.append(f"| {n} | {total} | {goal} | " + " | ".join(cells) + f" | {PUBLISHED.get(n, '')} |")
+        out.append(f"| {n} | {total} | {lean} | {goal} | " + " | ".join(cells) +
+                   f" | {PUBLISHED.get(n, '')} |")
     out += ["", "Peer cells: compile s + simulate s, from the peer's own Python API, in its own "
             f"virtualenv, timeout {peers.TIMEOUT:.0f} s per run; the Modelica text for them is "
             "`bench/peers/rc_circuit.py` (self-contained classes, N explicit sections).", ""]
