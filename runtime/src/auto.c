@@ -2,9 +2,10 @@
  * auto.c - the default method: dopri5 while the problem is not stiff, then
  * bdf for the rest of the run.
  *
- * dopri5 runs with stiffness detection (see dopri5.c: 15 accepted steps at
- * the stability boundary, h*|lambda| > 3.0); at the first accepted point
- * where it fires, the run continues with bdf from there (order 1, its
+ * dopri5 runs with stiffness detection (see dopri5.c: 8 accepted steps at
+ * the stability boundary by the stages' eigenvalue estimate, h*|lambda| > 3,
+ * or two spectral-radius checks with h*rho > 1.5); at the first accepted
+ * point where it fires, the run continues with bdf from there (order 1, its
  * first step chosen afresh). The switch is one-way: once stiff,
  * a model usually stays so (fast modes do not go away), and bdf is accurate
  * on non-stiff stretches too, only more expensive per step. Counters add

@@ -170,11 +170,10 @@ static int looks_stiff(dp_work *w, int n, double h)
  * dominant |lambda|, and the step settles at h*rho ~ 2 (the error estimate
  * grows near the stability boundary) without ever crossing 3. So now and
  * then (after 20, 40, 80, then every 160 accepted steps not cut short to
- * land on an output time) rho, the spectral
- * radius of df/dx at the accepted point, is estimated by power iteration
- * on finite-difference products J*u (one model evaluation each), and two
- * checks in a row with h*rho > RADIUS_STIFF mean the step is held by
- * stability. An accuracy-bound step that resolves its fastest mode keeps
+ * land on an output time) rho, the spectral radius of df/dx at the accepted
+ * point, is estimated by power iteration on finite-difference products J*u
+ * (one model evaluation each), and two checks in a row with
+ * h*rho > RADIUS_STIFF mean the step is held by stability. An accuracy-bound step that resolves its fastest mode keeps
  * h*rho well below 1 at the usual tolerances (dopri5's local error grows as
  * (h*lambda)^5), so the margin to 1.5 separates the two cases. Costs up to
  * POWER_ITERATIONS evaluations per check: about 1% of a long non-stiff run. */
