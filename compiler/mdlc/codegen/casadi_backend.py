@@ -82,8 +82,9 @@ recursion limit nor get converted twice.
 from __future__ import annotations
 
 import math
+from contextlib import contextmanager
 from dataclasses import dataclass, field
-from typing import Callable
+from typing import Callable, Iterator
 
 import casadi as ca
 
@@ -406,19 +407,16 @@ def _residuals(scope: _Scope, block: Block) -> ca.SX:
                         for eq in block.equations))
 
 
-def _symbolic_linear(scope: _Scope, block: Block, slots: list[int]) -> list[ca.SX] | None:
-    """The unknowns of a small linear block as expressions, or None if not linear."""
-    n = len(slots)
-    z = ca.SX.sym("z", n)
-    # a private scope view: z bound for this block only, and a converter whose
-    # memo (which will hold z-dependent nodes) is thrown away afterwards
+@contextmanager
+def _private_view(scope: _Scope, slots: list[int]) -> Iterator[None]:
+    """The scope for one block's symbolic solve: what it binds to `slots` is
+    undone afterwards, and its converter (whose memo will hold nodes of the
+    block's own unknowns) is thrown away."""
     saved = {s: scope.v_bound.get(s) for s in slots}
     main_converter = scope.converter
     scope.converter = SXConverter(scope.resolve, scope.t)
-    for k, s in enumerate(slots):
-        scope.v_bound[s] = z[k]
     try:
-        r = _residuals(scope, block)
+        yield
     finally:
         scope.converter = main_converter
         for s, old in saved.items():
@@ -426,49 +424,50 @@ def _symbolic_linear(scope: _Scope, block: Block, slots: list[int]) -> list[ca.S
                 scope.v_bound.pop(s, None)
             else:
                 scope.v_bound[s] = old
+
+
+def _linear_solution(r: ca.SX, z: ca.SX) -> ca.SX | None:
+    """z with r(z) = 0, or None when r is not linear in z or is structurally
+    singular (Newton then reports the block at run time)."""
     a = ca.jacobian(r, z)
-    if ca.depends_on(a, z) or ca.sprank(a.sparsity()) < n:
-        return None  # not linear, or structurally singular: Newton reports it at run time
-    b = ca.substitute(r, z, ca.DM.zeros(n))
-    sol = ca.solve(a, -b)
-    return [sol[k] for k in range(n)]
+    if ca.depends_on(a, z) or ca.sprank(a.sparsity()) < z.numel():
+        return None
+    return ca.solve(a, -ca.substitute(r, z, ca.DM.zeros(z.numel())))
+
+
+def _symbolic_linear(scope: _Scope, block: Block, slots: list[int]) -> list[ca.SX] | None:
+    """The unknowns of a small linear block as expressions, or None if not linear."""
+    z = ca.SX.sym("z", len(slots))
+    with _private_view(scope, slots):
+        for k, s in enumerate(slots):
+            scope.v_bound[s] = z[k]
+        r = _residuals(scope, block)
+    sol = _linear_solution(r, z)
+    return None if sol is None else [sol[k] for k in range(len(slots))]
 
 
 def _torn_symbolic_linear(scope: _Scope, block: Block, slots: list[int],
                           torn: Tearing) -> list[ca.SX] | None:
     """The unknowns of a linear block through its tearing, as expressions (in
-    `slots` order), or None if the torn system is not linear in the tearing
-    variables (or structurally singular)."""
+    `slots` order): the tearing variables from the residual equations with the
+    other unknowns substituted, then those from the tearing variables; None if
+    that torn system is not linear (or structurally singular)."""
     index = scope.index
     tear_slots = [index.slot(v) for v in torn.tearing]
-    n = len(tear_slots)
-    z = ca.SX.sym("z", n)
-    saved = {s: scope.v_bound.get(s) for s in slots}
-    main_converter = scope.converter
-    scope.converter = SXConverter(scope.resolve, scope.t)  # its memo holds z-dependent nodes
+    z = ca.SX.sym("z", len(tear_slots))
     assigned: list[tuple[int, ca.SX]] = []
-    for k, s in enumerate(tear_slots):
-        scope.v_bound[s] = z[k]
-    try:
+    with _private_view(scope, slots):
+        for k, s in enumerate(tear_slots):
+            scope.v_bound[s] = z[k]
         for var, e in torn.assigned:
-            sx = scope.convert(e)
             slot = index.slot(var)
-            scope.v_bound[slot] = sx
-            assigned.append((slot, sx))
+            scope.v_bound[slot] = scope.convert(e)
+            assigned.append((slot, scope.v_bound[slot]))
         r = ca.vertcat(*(_BIN(ca.OP_SUB, scope.convert(eq.lhs), scope.convert(eq.rhs))
                          for eq in torn.residuals))
-    finally:
-        scope.converter = main_converter
-        for s, old in saved.items():
-            if old is None:
-                scope.v_bound.pop(s, None)
-            else:
-                scope.v_bound[s] = old
-    a = ca.jacobian(r, z)
-    if ca.depends_on(a, z) or ca.sprank(a.sparsity()) < n:
+    sol = _linear_solution(r, z)
+    if sol is None:
         return None
-    b = ca.substitute(r, z, ca.DM.zeros(n))
-    sol = ca.solve(a, -b)
     value = {s: sol[k] for k, s in enumerate(tear_slots)}
     if assigned:
         others = ca.substitute([sx for _, sx in assigned], [z], [sol])
