@@ -208,20 +208,27 @@ def test_the_rc_ladder_simulates_like_the_straight_line_build(tmp_path, monkeypa
 def test_a_large_model_compiled_as_two_halves_runs_like_one(tmp_path, monkeypatch):
     # build.py compiles a large model.c as MDLC_PART 1 and 2 at once; forced
     # here on a small model, the simulator must write the same bytes
-    from mdlc import build
     text = (ROOT / "bench" / "RCCircuit.mdl").read_text().replace("N = 10 ", "N = 12 ")
     c = compiled(text, "RCCircuit", until="codegen")
+    outputs = one_and_halves(c.sources, tmp_path, monkeypatch, "0.2")
+    assert outputs[0] == outputs[1] and "variable\tC[12].v\tV" in outputs[0][0]
+
+
+def one_and_halves(sources: dict, tmp_path: Path, monkeypatch, stop: str) -> list[tuple]:
+    """(--list-vars text, CSV bytes) of the model built as one translation unit
+    and as two halves (build.SPLIT_BYTES forced)."""
+    from mdlc import build
     outputs = []
     for label, split in (("one", 10**12), ("halves", 0)):
         monkeypatch.setattr(build, "SPLIT_BYTES", split)
-        exe = build_executable(c.sources, tmp_path / label, cache=False)
+        exe = build_executable(sources, tmp_path / label, cache=False)
         csv = tmp_path / f"{label}.csv"
         listed = subprocess.run([str(exe), "--list-vars"], check=True, capture_output=True,
                                 text=True).stdout
-        subprocess.run([str(exe), "--quiet", "--stop-time", "0.2", "--output", str(csv)],
+        subprocess.run([str(exe), "--quiet", "--stop-time", stop, "--output", str(csv)],
                        check=True, capture_output=True, text=True)
         outputs.append((listed, csv.read_bytes()))
-    assert outputs[0] == outputs[1] and "variable\tC[12].v\tV" in outputs[0][0]
+    return outputs
 
 
 def test_rows_at_fixed_strides_need_no_table():
@@ -260,21 +267,11 @@ def test_packed_tables_unpack_to_the_same_names_and_values(tmp_path, monkeypatch
     # PACKED_TABLES_MIN, forced here): names, units, descriptions and the exact
     # parameter defaults (the results depend on them) must come out as from the
     # struct initializers of the single translation unit
-    from mdlc import build
     from mdlc.codegen import ctarget
     monkeypatch.setattr(ctarget, "PACKED_TABLES_MIN", 0)
     c = compiled(PACKED_TEXT, "Packed", until="codegen")
     assert "static const char var_text[]" in c.sources["model.c"]
-    outputs = []
-    for label, split in (("one", 10**12), ("halves", 0)):
-        monkeypatch.setattr(build, "SPLIT_BYTES", split)
-        exe = build_executable(c.sources, tmp_path / label, cache=False)
-        csv = tmp_path / f"{label}.csv"
-        listed = subprocess.run([str(exe), "--list-vars"], check=True, capture_output=True,
-                                text=True).stdout
-        subprocess.run([str(exe), "--quiet", "--stop-time", "0.5", "--output", str(csv)],
-                       check=True, capture_output=True, text=True)
-        outputs.append((listed, csv.read_bytes()))
+    outputs = one_and_halves(c.sources, tmp_path, monkeypatch, "0.5")
     assert outputs[0] == outputs[1]
     assert "parameter\tthird\t0.333333333333333\t" in outputs[0][0]
     assert 'a "quoted" text: \u00fc, */ and ??=' in outputs[0][0]
