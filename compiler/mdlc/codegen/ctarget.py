@@ -18,7 +18,7 @@ from __future__ import annotations
 import hashlib
 import json
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Callable
 
 from ..ir.causal import Block, CausalModel
 from ..ir.events import (INITIAL_MEMORY, TERMINAL_MEMORY, EventInfo, is_memory, pre_memory,
@@ -402,16 +402,14 @@ def _csv_same_as(model: CausalModel, index: dict[tuple[str, int], int]) -> list[
     return same if any(j != -1 for j in same) else None
 
 
-def _var_rows(rows: list[dict[str, str]]) -> str:
-    quote = _repeated_text_quoter()
-    return "".join(f"    {{{c_string(r['name'])}, {quote(r['unit'])}, {quote(r['description'])}}},\n"
+def _var_rows(rows: list[dict[str, str]], quote: Callable[[str], str]) -> str:
+    return "".join(f"    {{{quote(r['name'])}, {quote(r['unit'])}, {quote(r['description'])}}},\n"
                    for r in rows)
 
 
-def _param_rows(rows: list[dict[str, Any]]) -> str:
-    quote = _repeated_text_quoter()
-    return "".join(f"    {{{c_string(r['name'])}, {quote(r['unit'])}, {quote(r['description'])}, "
-                   f"{r['default']}, {r['kind']}, {c_string(r['binding'])}}},\n" for r in rows)
+def _param_rows(rows: list[dict[str, Any]], quote: Callable[[str], str]) -> str:
+    return "".join(f"    {{{quote(r['name'])}, {quote(r['unit'])}, {quote(r['description'])}, "
+                   f"{r['default']}, {r['kind']}, {quote(r['binding'])}}},\n" for r in rows)
 
 
 # From this many table rows (variables + parameters) on, model.c also carries
@@ -423,26 +421,25 @@ _PARAM_KIND_NUMBER = {"MDLC_PARAM_FREE": 0, "MDLC_PARAM_COMPUTED": 1,
                       "MDLC_PARAM_STRUCTURAL": 2, "MDLC_PARAM_CONSTANT": 3}
 
 
-def _packed(fields_of_rows) -> str:
+def _packed(fields_of_rows, quote: Callable[[str], str]) -> str:
     """Rows of text fields as C literal lines, every field ended by a NUL (written
     \\000 in its own literal: an octal escape never takes the next field's digits)."""
-    quote = _repeated_text_quoter()
     return "".join("    " + "".join(quote(f) + '"\\000"' for f in fields) + "\n"
                    for fields in fields_of_rows)
 
 
-def _packed_vars(rows: list[dict[str, str]]) -> str:
-    return _packed((r["name"], r["unit"], r["description"]) for r in rows)
+def _packed_vars(rows: list[dict[str, str]], quote: Callable[[str], str]) -> str:
+    return _packed(((r["name"], r["unit"], r["description"]) for r in rows), quote)
 
 
-def _packed_params(rows: list[dict[str, Any]]) -> str:
-    return _packed((r["name"], r["unit"], r["description"], r["default"],
-                    str(_PARAM_KIND_NUMBER[r["kind"]]), r["binding"]) for r in rows)
+def _packed_params(rows: list[dict[str, Any]], quote: Callable[[str], str]) -> str:
+    return _packed(((r["name"], r["unit"], r["description"], r["default"],
+                     str(_PARAM_KIND_NUMBER[r["kind"]]), r["binding"]) for r in rows), quote)
 
 
-def _repeated_text_quoter():
+def _repeated_text_quoter() -> Callable[[str], str]:
     """c_string, remembering its results: units and descriptions repeat across a
-    component array."""
+    component array, and both forms of a packed table quote the same names."""
     done: dict[str, str] = {}
 
     def quote(text: str) -> str:
@@ -597,13 +594,15 @@ def context(model: CausalModel) -> dict[str, Any]:
         # C forbids empty arrays: a placeholder row keeps the tables valid
         # the tables' rows, model text through c_string (tens of thousands of rows: joined
         # here, not looped over in the template); C forbids empty arrays: a placeholder row
-        "var_rows": _var_rows(vars_ or [{"name": "", "unit": "", "description": ""}]),
+        "var_rows": _var_rows(vars_ or [{"name": "", "unit": "", "description": ""}],
+                              var_quote := _repeated_text_quoter()),
         "param_rows": _param_rows(params or [{"name": "", "unit": "", "description": "",
                                               "default": "0.0", "kind": "MDLC_PARAM_CONSTANT",
-                                              "binding": ""}]),
+                                              "binding": ""}],
+                                  param_quote := _repeated_text_quoter()),
         "packed_tables": (packed := len(vars_) + len(params) >= PACKED_TABLES_MIN),
-        "var_packed": _packed_vars(vars_) if packed else "",
-        "param_packed": _packed_params(params) if packed else "",
+        "var_packed": _packed_vars(vars_, var_quote) if packed else "",
+        "param_packed": _packed_params(params, param_quote) if packed else "",
         "csv_same_as": _number_rows(same) if (same := _csv_same_as(model, index)) else None,
         "state_var_index": _number_rows(state_slots) or ["0,"],
         "der_var_index": _number_rows(der_slots) or ["0,"],
