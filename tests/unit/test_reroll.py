@@ -276,3 +276,8 @@ def test_packed_tables_unpack_to_the_same_names_and_values(tmp_path, monkeypatch
     assert "parameter\tthird\t0.333333333333333\t" in outputs[0][0]
     assert 'a "quoted" text: \u00fc, */ and ??=' in outputs[0][0]
     assert "variable\tx[150]\t\tstates \u00fc" in outputs[0][0]
+    # no parameters at all: an empty packed parameter table
+    bare = compiled("model Bare\n  Real x[20](each start = 1, each fixed = true);\nequation\n"
+                    "  der(x) = -x;\nend Bare;\n", "Bare", until="codegen")
+    outputs = one_and_halves(bare.sources, tmp_path, monkeypatch, "0.5")
+    assert outputs[0] == outputs[1] and "variable\tder(x[20])" in outputs[0][0]

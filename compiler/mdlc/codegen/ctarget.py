@@ -423,9 +423,10 @@ _PARAM_KIND_NUMBER = {"MDLC_PARAM_FREE": 0, "MDLC_PARAM_COMPUTED": 1,
 
 def _packed(fields_of_rows, quote: Callable[[str], str]) -> str:
     """Rows of text fields as C literal lines, every field ended by a NUL (written
-    \\000 in its own literal: an octal escape never takes the next field's digits)."""
+    \\000 in its own literal: an octal escape never takes the next field's digits);
+    an empty literal for no rows."""
     return "".join("    " + "".join(quote(f) + '"\\000"' for f in fields) + "\n"
-                   for fields in fields_of_rows)
+                   for fields in fields_of_rows) or '    ""\n'
 
 
 def _packed_vars(rows: list[dict[str, str]], quote: Callable[[str], str]) -> str:
