@@ -213,7 +213,8 @@ static int glob_match(const char *pattern, size_t plen, const char *name)
 
 /* The v indices of the variables --vars names (list: comma-separated names or
  * patterns), ascending, into *columns; their number, or -1 after an error
- * (a pattern that matches nothing, an empty list). */
+ * (a pattern that matches nothing, an empty name). "time", the first column
+ * anyway, may be named too. */
 static int select_columns(const mdlc_model *m, const char *list, int **columns)
 {
     int n = 0;
@@ -232,7 +233,7 @@ static int select_columns(const mdlc_model *m, const char *list, int **columns)
                 matched = 1;
                 chosen[i] = 1;
             }
-        if (!matched) {
+        if (!matched && !(len == 4 && strncmp(p, "time", 4) == 0)) { /* time: always there */
             free(chosen);
             if (len == 0)
                 usage_error("--vars: an empty name in '%s'", list);

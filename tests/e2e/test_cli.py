@@ -162,7 +162,8 @@ def test_vars_writes_only_the_chosen_columns(tmp_path):
     model = EXAMPLES / "Electrical" / "RLC.mdl"
     full_csv, some_csv = tmp_path / "full.csv", tmp_path / "some.csv"
     assert mdlc("simulate", model, "--quiet", "--output", full_csv).returncode == 0
-    proc = mdlc("simulate", model, "--quiet", "--vars", "L.*,C.v,der(*)", "--output", some_csv)
+    proc = mdlc("simulate", model, "--quiet", "--vars", "time,L.*,C.v,der(*)", "--output",
+                some_csv)
     assert proc.returncode == 0, proc.stderr
     full, some = read_csv(full_csv), read_csv(some_csv)
     want = [n for n in full.names if n.startswith("L.") or n == "C.v" or n.startswith("der(")]
