@@ -40,7 +40,8 @@ CFLAGS = WARNINGS + ["-O2"]  # the runtime: small, hot
 # mod/ref and pure/const analyses are both on: on a 100-stage drive train it
 # deleted the call of a loop kernel (`v[a+4j] = v[b+13j] - ...`, reading and
 # writing v only) as dead although a later kernel reads what it writes, at -O1
-# and at -O2; turning off either analysis alone did not help. The kernels are
+# (and at -O2 with the kernels kept out of line); turning off either analysis
+# alone did not help. The kernels are
 # separate, called once each: nothing is lost without them.
 SAFE_IPA = ["-fno-ipa-modref", "-fno-ipa-pure-const"]
 MODEL_OPT = "1"
