@@ -51,12 +51,6 @@ __attribute__((constructor)) static void setup(void)
     }
 }
 
-static int bind_parameters(double *p)
-{
-    (void)p;
-    return MDLC_OK;
-}
-
 /* torque of shaft k+1 (0-based k), from b_k to the next stage's a (or the load) */
 static double shaft(const double *x, int k)
 {
@@ -80,15 +74,7 @@ static int derivatives(double t, const double *x, const double *p, double *v, do
     return MDLC_OK;
 }
 
-static int evaluate(double t, const double *x, const double *p, double *v, double *dx)
-{
-    derivatives(t, x, p, v, dx);
-    for (int j = 0; j < N_STATES; j++) {
-        v[j] = x[j];
-        v[N_STATES + j] = dx[j];
-    }
-    return MDLC_OK;
-}
+#include "handwritten.h"
 
 static int initialize(double t, const double *p, double *x, double *v)
 {
@@ -98,22 +84,4 @@ static int initialize(double t, const double *p, double *x, double *v)
     return evaluate(t, x, p, v, dx);
 }
 
-const mdlc_model mdlc_generated_model = {
-    .name = "GearTrainHandwritten",
-    .guid = "handwritten",
-    .n_states = N_STATES,
-    .n_vars = 2 * N_STATES,
-    .n_params = 0,
-    .vars = vars,
-    .params = NULL,
-    .state_var_index = state_index,
-    .der_var_index = der_index,
-    .start_time = 0.0,
-    .stop_time = 2.0,
-    .interval = 1e-2,
-    .tolerance = 1e-6,
-    .bind_parameters = bind_parameters,
-    .initialize = initialize,
-    .evaluate = evaluate,
-    .derivatives = derivatives,
-};
+HANDWRITTEN_MODEL("GearTrainHandwritten", 2.0, 1e-2);

@@ -42,12 +42,6 @@ __attribute__((constructor)) static void setup(void)
         }
 }
 
-static int bind_parameters(double *p)
-{
-    (void)p;
-    return MDLC_OK;
-}
-
 static int derivatives(double t, const double *x, const double *p, double *v, double *dx)
 {
     (void)t; (void)p; (void)v;
@@ -69,15 +63,7 @@ static int derivatives(double t, const double *x, const double *p, double *v, do
     return MDLC_OK;
 }
 
-static int evaluate(double t, const double *x, const double *p, double *v, double *dx)
-{
-    derivatives(t, x, p, v, dx);
-    for (int c = 0; c < N_STATES; c++) {
-        v[c] = x[c];
-        v[N_STATES + c] = dx[c];
-    }
-    return MDLC_OK;
-}
+#include "handwritten.h"
 
 static int initialize(double t, const double *p, double *x, double *v)
 {
@@ -88,22 +74,4 @@ static int initialize(double t, const double *p, double *x, double *v)
     return evaluate(t, x, p, v, dx);
 }
 
-const mdlc_model mdlc_generated_model = {
-    .name = "ThermalGridHandwritten",
-    .guid = "handwritten",
-    .n_states = N_STATES,
-    .n_vars = 2 * N_STATES,
-    .n_params = 0,
-    .vars = vars,
-    .params = NULL,
-    .state_var_index = state_index,
-    .der_var_index = der_index,
-    .start_time = 0.0,
-    .stop_time = 10.0,
-    .interval = 1e-1,
-    .tolerance = 1e-6,
-    .bind_parameters = bind_parameters,
-    .initialize = initialize,
-    .evaluate = evaluate,
-    .derivatives = derivatives,
-};
+HANDWRITTEN_MODEL("ThermalGridHandwritten", 10.0, 1e-1);
