@@ -12,6 +12,7 @@ usage: python bench/run.py [--quick] [--no-peers] [--out docs/benchmarks.md]
 from __future__ import annotations
 
 import argparse
+import compileall
 import json
 import math
 import os
@@ -85,26 +86,37 @@ def machine() -> str:
             f"{platform.system()} {platform.release()}")
 
 
+_PEAK_RSS: Path | None = None
+
+
+def peak_rss_launcher() -> Path:
+    """bench/peak_rss.c, compiled once per run (why: see its header)."""
+    global _PEAK_RSS
+    if _PEAK_RSS is None:
+        exe = Path(tempfile.mkdtemp()) / "peak_rss"
+        subprocess.run(["gcc", "-O1", "-o", str(exe), str(BENCH / "peak_rss.c")], check=True)
+        _PEAK_RSS = exe
+    return _PEAK_RSS
+
+
 def run_measured(cmd: list[str], timeout: float, env=None):
-    """Run cmd; (returncode, stdout, stderr, wall s, peak RSS MB) via wait4."""
-    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+    """Run cmd; (returncode, stdout, stderr, wall s, peak RSS MB of cmd and its children)."""
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err, \
+            tempfile.NamedTemporaryFile("r") as report:
         t0 = time.perf_counter()
-        proc = subprocess.Popen(cmd, stdout=out, stderr=err, env=env)
-        deadline = t0 + timeout
-        while True:
-            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
-            if pid:
-                break
-            if time.perf_counter() > deadline:
-                proc.kill()
-                os.wait4(proc.pid, 0)
+        proc = subprocess.Popen([str(peak_rss_launcher()), report.name, *cmd], stdout=out,
+                                stderr=err, env=env, start_new_session=True)
+        while proc.poll() is None:  # polled finely: Popen.wait(timeout) sleeps up to 50 ms
+            if time.perf_counter() - t0 > timeout:
+                os.killpg(proc.pid, 9)
+                proc.wait()
                 raise subprocess.TimeoutExpired(cmd, timeout)
-            time.sleep(0.005)
+            time.sleep(0.002)
         wall = time.perf_counter() - t0
-        proc.returncode = os.waitstatus_to_exitcode(status)
         out.seek(0)
         err.seek(0)
-        return proc.returncode, out.read(), err.read(), wall, usage.ru_maxrss / 1024
+        kb = report.read().strip()
+        return proc.returncode, out.read(), err.read(), wall, float(kb or "nan") / 1024
 
 
 def sized_model(name: str, n: int, folder: Path) -> Path:
@@ -255,6 +267,16 @@ def stage_table(runs: list[Run]) -> list[str]:
     return lines
 
 
+def warm_up(tmp: Path) -> None:
+    """What an installed mdlc has before a user's build: bytecode of its modules
+    (pip compiles them at install), the parsed stdlib and the compiled templates
+    in its cache (the first build writes them)."""
+    compileall.compile_dir(str(ROOT / "compiler" / "mdlc"), quiet=1)
+    subprocess.run([sys.executable, "-m", "mdlc", "build", str(ROOT / "examples" / "Electrical"
+                    / "RLC.mdl"), "-o", str(tmp / "warm-up"), "--no-cache"], check=True,
+                   env=mdlc_env(), capture_output=True)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--quick", action="store_true", help="small sizes only (a few minutes)")
@@ -281,6 +303,7 @@ def main() -> None:
         os.environ["MDLC_CACHE"] = str(tmp / "mdlc-cache")  # runtime built once, models never cached
         from mdlc.build import runtime_library
         runtime_library()  # built here, before any timing
+        warm_up(tmp)
         # --- mdlc on every model and size
         runs: list[Run] = []
         for name, sizes in [("RCCircuit", rc_sizes), *others.items()]:

@@ -684,11 +684,8 @@ def _state_initial_dependencies(causal: CausalModel, info: dict, pdeps: dict[str
 
 @lru_cache(maxsize=1)
 def _environment():
-    import jinja2
-    env = jinja2.Environment(
-        loader=jinja2.FileSystemLoader(str(TEMPLATE_DIR)),
-        undefined=jinja2.StrictUndefined, trim_blocks=True, lstrip_blocks=True,
-        keep_trailing_newline=True, autoescape=False)
+    from .codegen.render import template_environment
+    env = template_environment(TEMPLATE_DIR)
     env.filters["xml"] = xml_escape
     return env
 
