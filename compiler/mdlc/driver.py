@@ -45,7 +45,7 @@ class Compilation:
     graph: SystemGraph | None = None
     equations: Equations | None = None
     causal: CausalModel | None = None
-    sources: dict[str, str] = field(default_factory=dict)
+    sources: dict[str, str] = field(default_factory=dict)  # codegen.GeneratedFiles once compiled
     timings: list[tuple[str, float]] = field(default_factory=list)
     warnings: list = field(default_factory=list)  # ir.source.Diagnostic, severity "warning"
     redeclare: dict[str, str] = field(default_factory=dict)  # --redeclare PATH=CLASS

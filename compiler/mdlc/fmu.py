@@ -939,7 +939,7 @@ def generate_sources(compilation, fmi: int = 2, kinds: Sequence[str] = ("me", "c
     causal = compilation.causal
     if causal is None or "model.c" not in compilation.sources:
         raise MdlcError("fmu: the model has not been compiled (run compile_model first)")
-    info = json.loads(compilation.sources["model_info.json"])
+    info = json.loads(compilation.sources.info())
     desc = describe(causal, info, internal, _class_description(compilation))
     files = {"model.c": compilation.sources["model.c"].encode("utf-8"),
              "fmu_model.c": fmu_model_c(desc, kinds).encode("utf-8")}

@@ -269,7 +269,7 @@ def test_fmu_state_get_set_and_serialize(fmi, fmu_dir, tmp_path):
 def _jacobian_models():
     out = []
     for m in EXAMPLE_MODELS:
-        info = json.loads(compiled(m).sources["model_info.json"])
+        info = json.loads(compiled(m).sources.info())
         out.append(pytest.param(m, info["jacobian"], id=m.stem))
     return out
 

@@ -69,7 +69,7 @@ def test_value_references_follow_the_documented_scheme():
     """vr = index in v for variables, n_vars + k for parameters, n_vars + n_params = time."""
     import json
     c = compiled(ROOT / "examples" / "Electrical" / "RLC.mdl")
-    info = json.loads(c.sources["model_info.json"])
+    info = json.loads(c.sources.info())
     desc = F.describe(c.causal, info, internal=True)
     n_vars = len(info["vars"])
     for k, row in enumerate(info["vars"]):
@@ -87,7 +87,7 @@ def test_dependencies_follow_the_blocks():
     """RLC: der(C.v) = L.i / C; der(L.i) = (source - R*L.i - C.v) / L."""
     import json
     c = compiled(ROOT / "examples" / "Electrical" / "RLC.mdl")
-    info = json.loads(c.sources["model_info.json"])
+    info = json.loads(c.sources.info())
     desc = F.describe(c.causal, info)
     by = desc.by_vr()
     named = {by[vr].name: sorted(by[d].name for d in deps)

@@ -127,7 +127,7 @@ def build_chain(tmp_path: Path) -> tuple[Run, str, dict]:
     x = [0.3 + 0.05 * k for k in range(N)]
     out = subprocess.run([str(tmp_path / "sim"), "eval", "0.7", *map(repr, x)], check=True,
                          capture_output=True, text=True, timeout=60)
-    return Run(out.stdout), files["model.c"], json.loads(files["model_info.json"])
+    return Run(out.stdout), files["model.c"], json.loads(files.info())
 
 
 @pytest.mark.skipif(GCC is None, reason="gcc not found")

@@ -1,6 +1,7 @@
 """codegen: CausalModel -> generated source files ({relative path: text}).
 
-    files = generate(causal_model)          # {'model.c': ..., 'model_info.json': ...}
+    files = generate(causal_model)          # {'model.c': ...}
+    files.info()                            # model_info.json's text, made when asked for
 
 model.c implements runtime/include/mdlc_model.h and compiles warning-free
 with `gcc -std=c99 -Wall -Wextra -Werror -pedantic`; it contains no
@@ -49,21 +50,40 @@ reruns initialization until the relations settle (at most 10 rounds).
 from __future__ import annotations
 
 import json
+from typing import Any
 
 from ..ir.causal import CausalModel
 from . import ctarget
 from .render import TARGETS, render
 
 
-def generate(model: CausalModel, target: str = "c") -> dict[str, str]:
+class GeneratedFiles(dict):
+    """The files a simulator build compiles ({relative path: text}), and the
+    model's tables for tools (`info()`: the text of model_info.json). The
+    tables are made only when asked for: FMU export reads them, a simulator
+    build never does (at N = 4000 sections they are 11 MB of JSON, 0.3 s)."""
+
+    def __init__(self, files: dict[str, str], context: dict[str, Any]) -> None:
+        super().__init__(files)
+        self._context: dict[str, Any] | None = context
+        self._info: str | None = None
+
+    def info(self) -> str:
+        if self._info is None:
+            assert self._context is not None
+            self._info = ctarget.info_json(self._context)
+            self._context = None
+        return self._info
+
+
+def generate(model: CausalModel, target: str = "c") -> GeneratedFiles:
     """The generated files for `model`, by relative path."""
     if target not in TARGETS:
         raise ValueError(f"unknown code generation target {target!r}")
     context = ctarget.context(model)
     files = {path: render(template, context) for path, template in TARGETS[target]}
     files["model.c"], context["guid"] = ctarget.with_guid(files["model.c"])
-    files["model_info.json"] = ctarget.info_json(context)
     if context.get("build_info"):
         # what external functions need to build (build.py, fmu.py): absolute paths
         files["model_build.json"] = json.dumps(context["build_info"], indent=1) + "\n"
-    return files
+    return GeneratedFiles(files, {"info": context["info"], "guid": context["guid"]})
