@@ -564,8 +564,9 @@ def test_functions_and_conditionals(tmp_path):
             assert close(series[2 + k], py[name](pt), 1e-13), (name, pt, series[2 + k])
 
 
-def test_deep_expression_and_chunks(tmp_path):
+def test_deep_expression_and_chunks(tmp_path, monkeypatch):
     """A 3000-term sum (a deep tree, printed in segments) and a chain over 3 chunks."""
+    monkeypatch.setattr(casadi_backend, "INLINE_MAX_NODES", 0)  # the chain stays 205 blocks
     x, dx = Var("x"), Var("x", 1)
     outputs = [(x, cont("x")), (dx, cont("x"))]
     deep = Num(0.0)

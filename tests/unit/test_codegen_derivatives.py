@@ -133,7 +133,9 @@ def test_the_derivative_blocks_exclude_the_output_only_ones(causal):
     derivative, output = unknowns(the_plan.ode_steps[:n]), unknowns(the_plan.ode_steps[n:])
     constant = unknowns(the_plan.param_steps)  # of parameters alone: once, at initialization
     assert OUTPUT_ONLY - constant <= output and not OUTPUT_ONLY & derivative
-    assert {"der(C1.v)", "der(C2.v)", "R1.i", "C2.i"} <= derivative
+    assert {"der(C1.v)", "der(C2.v)"} <= derivative
+    # R1.i has one reader (C1.i): inlined there, and computed again with the outputs
+    assert "R1.i" in output and "R1.i" not in derivative
     assert {"R1.R_actual", "source.v", "C1.n.v"} <= constant
     assert not derivative & output and not constant & (derivative | output)
     # every block is in one of the three groups
@@ -171,7 +173,8 @@ def test_derivatives_and_evaluate_give_the_same_dx(causal, tmp_path):
         assert by_state["C2.v"] == pytest.approx(truth[1], rel=1e-12)
         untouched = {line.split(" ", 1)[1] for line in out if line.startswith("untouched")}
         assert OUTPUT_ONLY <= untouched
-        assert not untouched & {"der(C1.v)", "der(C2.v)", "R1.i", "C2.i", "C1.v", "C2.v"}
+        assert not untouched & {"der(C1.v)", "der(C2.v)", "C2.i", "C1.v", "C2.v"}
+        assert "R1.i" in untouched  # inlined into C1.i: only `evaluate` stores it
 
 
 def test_a_simulation_still_writes_every_output_consistent(tmp_path):

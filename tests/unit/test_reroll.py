@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -281,3 +282,75 @@ def test_packed_tables_unpack_to_the_same_names_and_values(tmp_path, monkeypatch
                     "  der(x) = -x;\nend Bare;\n", "Bare", until="codegen")
     outputs = one_and_halves(bare.sources, tmp_path, monkeypatch, "0.5")
     assert outputs[0] == outputs[1] and "variable\tder(x[20])" in outputs[0][0]
+
+
+# ---------------------------------------------------------------- inlining
+
+def derivative_kernel_calls(model_c: str) -> int:
+    """How many kernels derivative_vars calls (loops and chunks)."""
+    body = model_c.split("static int derivative_vars(", 1)[1].split("\n}\n", 1)[0]
+    return len(re.findall(r"ode_(?:loop|chunk)\d+\(t, p, v\);", body))
+
+
+@pytest.mark.skipif(GCC is None, reason="gcc not found")
+def test_inlined_intermediates_change_no_number(tmp_path, monkeypatch):
+    # y_k = x_k^2 and u_k = y_{k-1} have one reader each: inlined into der(x_k)
+    (tmp_path / "inlined").mkdir()
+    (tmp_path / "stored").mkdir()
+    inlined, text, _ = build_chain(tmp_path / "inlined")
+    monkeypatch.setattr(cb, "INLINE_MAX_NODES", 0)
+    stored, stored_text, _ = build_chain(tmp_path / "stored")
+    assert derivative_kernel_calls(text) < derivative_kernel_calls(stored_text)
+    for key in ("v", "dx", "J"):  # v: the inlined variables are still computed
+        assert np.allclose(inlined.values[key][0], stored.values[key][0],
+                           rtol=1e-15, atol=1e-300), key
+
+
+@pytest.mark.skipif(GCC is None, reason="gcc not found")
+def test_the_rc_ladder_with_inlining_simulates_like_without(tmp_path, monkeypatch):
+    text = (ROOT / "bench" / "RCCircuit.mdl").read_text().replace("N = 10 ", "N = 30 ")
+    results, calls = [], []
+    for label, limit in (("inlined", cb.INLINE_MAX_NODES), ("stored", 0)):
+        monkeypatch.setattr(cb, "INLINE_MAX_NODES", limit)
+        c = compiled(text, "RCCircuit", until="codegen")
+        calls.append(derivative_kernel_calls(c.sources["model.c"]))
+        exe = build_executable(c.sources, tmp_path / label, cache=False)
+        csv = tmp_path / f"{label}.csv"
+        subprocess.run([str(exe), "--quiet", "--solver", "bdf", "--stop-time", "0.3",
+                        "--output", str(csv)], check=True, capture_output=True, text=True)
+        results.append(read_csv(csv))
+    assert calls[0] <= calls[1] - 2  # v_R and i_C: two loops fewer
+    inlined, stored = results
+    assert inlined.names == stored.names and np.array_equal(inlined.time, stored.time)
+    for name in inlined.names:  # R[k].v and C[k].i included
+        assert np.allclose(inlined.columns[name], stored.columns[name],
+                           rtol=1e-9, atol=1e-12), name
+
+
+EVENT_READS_INTERMEDIATE = """
+model Shrink
+  Real x(start = 1, fixed = true);
+  Real y "read by the when-condition and by z alone";
+  Real z;
+equation
+  y = 2 * x;
+  z = y + 1;
+  der(x) = -z;
+  when y < 0.5 then
+    terminate("y is small");
+  end when;
+end Shrink;
+"""
+
+
+@pytest.mark.skipif(GCC is None, reason="gcc not found")
+def test_what_an_event_reads_is_not_inlined(tmp_path):
+    # x = 1.5 exp(-2t) - 0.5, so y = 2x falls to 0.5 at t = ln(2)/2
+    c = compiled(EVENT_READS_INTERMEDIATE, "Shrink", until="codegen")
+    exe = build_executable(c.sources, tmp_path / "shrink", cache=False)
+    csv = tmp_path / "shrink.csv"
+    subprocess.run([str(exe), "--quiet", "--stop-time", "2", "--tolerance", "1e-10",
+                    "--output", str(csv)], check=True, capture_output=True, text=True)
+    result = read_csv(csv)
+    assert abs(result.time[-1] - math.log(2) / 2) < 1e-8
+    assert abs(result.columns["y"][-1] - 0.5) < 1e-7

@@ -37,6 +37,10 @@ come first; `derivatives` runs only those (the integrators call it at every
 stage, the event search at every accepted step), `evaluate` runs them and
 then the output-only blocks (sensors, powers nobody reads). The analytic Jacobian is composed from the derivative blocks
 alone, so a Newton block that only computes outputs does not prevent it.
+On the derivative path a small explicit block with a single reader is
+inlined into that reader (casadi_backend.inline_single_use: an RC section's
+four loops become two) and computed again with the outputs; derivatives and
+what the event functions read keep their own slots.
 
 Events (templates/c/events.c.j2, records from ctarget._events): the event
 memory (CausalModel.memory) follows the n_vars outputs in v (n_work);

@@ -83,7 +83,7 @@ from __future__ import annotations
 
 import math
 from contextlib import contextmanager
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Callable, Iterator
 
 import casadi as ca
@@ -92,7 +92,7 @@ from ..ir.causal import Block, CausalModel
 from ..ir.equations import Equation
 from ..ir.events import EventInfo, Sample
 from ..ir.expr import (BinOp, Call, Compare, Expr, If, Logic, Neg, Not, Num, Time, Var,
-                       children, depends_on_time, variables, walk)
+                       children, depends_on_time, substitute, variables, walk)
 from ..ir.source import MdlcError
 from ..structure.tearing import Tearing, tear
 from . import reroll
@@ -100,6 +100,7 @@ from . import reroll
 CHUNK_BLOCKS = 100
 TEARING = True  # Newton blocks iterate on tearing variables only (structure/tearing.py)
 SYMBOLIC_LINEAR_MAX = 4
+INLINE_MAX_NODES = 16  # larger single-use expressions keep their own v slot (see inline_single_use)
 JACOBIAN_MAX_STATES = 500  # the dense `jacobian` callback
 # the analytic sparse Jacobian; above, only its (structural) pattern: the runtime's
 # column-colored finite differences need few evaluations, and composing the
@@ -1123,11 +1124,13 @@ def plan(model: CausalModel) -> Plan:
     # their values are known to the ODE kernels (and constants of its Jacobian)
     index.known_slots += [index.slot(model.blocks[k].unknowns[0]) for k in sorted(constant)]
     needed = derivative_blocks(model, index, reads) - constant
+    derivative_path, inlined = inline_single_use(model, index, sorted(needed), reads)
     planner = _Planner(model, index, "ode", strict=True, reads=reads)
-    planner.run_rerolled([nb for nb in numbered if nb[0] - 1 in needed])
+    planner.run_rerolled(derivative_path)
     n_derivative_steps = len(planner.steps)
-    ode_steps = planner.run_rerolled([nb for nb in numbered if nb[0] - 1 not in needed
-                                      and nb[0] - 1 not in constant])
+    # the inlined blocks still fill their slots, for the outputs
+    ode_steps = planner.run_rerolled([nb for nb in numbered if nb[0] - 1 in inlined or
+                                      (nb[0] - 1 not in needed and nb[0] - 1 not in constant)])
     derivative_steps = ode_steps[:n_derivative_steps]
     if any(isinstance(step, RepeatedStep) for step in derivative_steps):
         tangents, colors, note, pattern = _tangent_jacobian(model, index, derivative_steps,
@@ -1137,6 +1140,83 @@ def plan(model: CausalModel) -> Plan:
     jacobian, note, pattern = _jacobian_kernel(model, index, derivative_steps)
     return Plan(bind, start, init_steps, ode_steps, jacobian, note, computed, pattern,
                 n_derivative_steps, param_steps=param_steps)
+
+
+def inline_single_use(model: CausalModel, index: _Index, positions: list[int],
+                      reads: Callable[[Block], set[Var]]
+                      ) -> tuple[list[tuple[int, Block]], set[int]]:
+    """The derivative path with single-use intermediates inlined: an explicit
+    block (at most INLINE_MAX_NODES nodes) whose unknown exactly one other
+    explicit block of the path reads is substituted into that block. The
+    derivatives then need fewer loops and v stores (an RC section: v_R and
+    i_C fold into i_R and der(v_C), four loops become two). Derivatives and
+    what the event functions read keep their slots, since the runtime reads
+    those after `derivatives`; the inlined blocks are computed with the
+    outputs. Returns the path's (number, block) pairs, rewritten where
+    something was inlined, and the positions of the inlined blocks."""
+    blocks = model.blocks
+    explicit = {k for k in positions if _inlinable_shape(blocks[k], model.functions)}
+    readers: dict[Var, int] = {}
+    for k in positions:
+        for var in reads(blocks[k]):
+            readers[var] = readers.get(var, 0) + (1 if k in explicit else 2)
+    kept = set(index.der_slots) | _event_read_slots(model, index)
+    values: dict[Var, Expr] = {}  # inlined unknown -> its expression (already inlined itself)
+    inlined: set[int] = set()
+    path: list[tuple[int, Block]] = []
+    for k in positions:
+        block = blocks[k]
+        if k in explicit and values and any(var in values for var in reads(block)):
+            assert block.solution is not None
+            block = replace(block, solution=substitute(block.solution, values.get))
+        unknown = block.unknowns[0]
+        if k in explicit and readers.get(unknown) == 1 and \
+                index.var.get((unknown.name, unknown.der)) not in kept and \
+                _node_count(block.solution, INLINE_MAX_NODES) <= INLINE_MAX_NODES:
+            values[unknown] = block.solution  # type: ignore[assignment]
+            inlined.add(k)
+            continue
+        path.append((k + 1, block))
+    return path, inlined
+
+
+def _inlinable_shape(block: Block, functions: dict) -> bool:
+    """An explicit scalar block without calls of user functions (those are
+    kernels of their own, _opaque_call)."""
+    if block.solution is None or len(block.unknowns) != 1:
+        return False
+    return not functions or not any(isinstance(n, Call) and n.func in functions
+                                    for n in walk(block.solution))
+
+
+def _node_count(e: Expr | None, limit: int) -> int:
+    """Nodes of e, counting stops past limit."""
+    count = 0
+    for _ in walk(e):  # type: ignore[arg-type]
+        count += 1
+        if count > limit:
+            break
+    return count
+
+
+def _event_read_slots(model: CausalModel, index: _Index) -> set[int]:
+    """v slots of what the event functions read (relations, when-clauses,
+    assertions, samples, pre() memory)."""
+    info = model.events
+    if not isinstance(info, EventInfo) or info.empty and not info.pre_variables:
+        return set()
+    exprs: list[Expr] = [e for r in info.relations for e in (r.left, r.right)]
+    exprs += [a.condition for a in info.assertions]
+    exprs += [e for smp in info.samples for e in (smp.start, smp.interval)]
+    for when in info.whens:
+        for branch in when.branches:
+            exprs.append(branch.condition)
+            exprs += [a.value for a in branch.actions if a.value is not None]
+    slots = {index.var.get((var.name, var.der)) for e in exprs for var in variables(e)}
+    names = set(info.pre_variables) | set(info.when_assigned)
+    slots |= {slot for (name, _), slot in index.var.items() if name in names}
+    slots.discard(None)
+    return slots  # type: ignore[return-value]
 
 
 def parameter_only_blocks(model: CausalModel, index: _Index,
