@@ -329,11 +329,18 @@ def main() -> None:
             problem = reference.PROBLEMS[name](n)
             table = SpeedTable(name, n, problem, median_sim_cpu(gen_exe, repeats, folder),
                                final_value(folder / "r.csv", problem.check_name))
+            o2_exe = folder / f"{name}{n}-O2"  # the hand-written C is built with -O2
+            subprocess.run([sys.executable, "-m", "mdlc", "build", str(folder / f"{name}.mdl"),
+                            "-o", str(o2_exe), "--no-cache", "-O2"], check=True,
+                           env=mdlc_env(), capture_output=True)
+            o2_cpu = median_sim_cpu(o2_exe, repeats, folder)
+            o2_final = final_value(folder / "r.csv", problem.check_name)
             hw = build_handwritten(source, size_macro, n, folder)
             hw_cpu = median_sim_cpu(hw, repeats, folder)
             sp_time, sp_final = reference.run_scipy(problem, max(1, repeats // 2))
             ca_time, ca_final = reference.run_casadi(problem, repeats)
-            table.rows = [("hand-written C RHS, same runtime", hw_cpu,
+            table.rows = [("mdlc generated simulator built with -O2", o2_cpu, o2_final, ""),
+                          ("hand-written C RHS (-O2), same runtime", hw_cpu,
                            final_value(folder / "r.csv", problem.check_name), "within 1.3x"),
                           ("scipy solve_ivp BDF, numpy RHS + sparse Jacobian", sp_time, sp_final,
                            ">= 30x faster"),
@@ -455,7 +462,8 @@ def main() -> None:
                     f"{p.points} output points", "",
                     f"| integrator | seconds | {p.check_name}({p.stop:g}) | generated is ... x faster | goal |",
                     "|---|---|---|---|---|",
-                    f"| mdlc generated simulator | {table.gen_cpu:.4f} | {table.gen_final:.6g} | 1 | |"]
+                    f"| mdlc generated simulator (default -O1) | {table.gen_cpu:.4f} | "
+                    f"{table.gen_final:.6g} | 1 | |"]
             for what, t, final, goal in table.rows:
                 out.append(f"| {what} | {t:.4f} | {final:.6g} | {t / table.gen_cpu:.2f} | {goal} |")
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
