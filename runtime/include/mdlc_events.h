@@ -8,7 +8,7 @@
  *   mdlc_events_start(&e, t0);              // after initialize and the initial event
  *   loop: mdlc_events_advance(&e, &s, tout, &found);
  *         if (found) { ... mdlc_events_handle(&e, s.t, 0, &flags);
- *                      mdlc_solver_restart(&s, s.t); }
+ *                      mdlc_solver_restart(&s, s.t); }  // (or mdlc_events_resume)
  *   mdlc_events_free(&e);
  *
  * State events. A zero crossing g[k] is due when, at the end of an accepted
@@ -63,6 +63,7 @@ typedef struct {
     long n_events;                    /* events handled (without the initial one) */
     long state_events, time_events;   /* counters for --stats */
     int last_crossing;                /* zero crossing of the last state event, or -1 */
+    double t_found;                   /* end of the solver step that found the last state event */
 } mdlc_events;
 
 /* Allocate the work arrays. MDLC_OK or MDLC_ERROR (reported). */
@@ -86,5 +87,14 @@ int mdlc_events_on_boundary(const mdlc_events *e);
  * (unless initial), model->event_update, then mdlc_events_start(t). *flags
  * gets the MDLC_EVENT_* bits. MDLC_OK or MDLC_ERROR (reported). */
 int mdlc_events_handle(mdlc_events *e, double t, int initial, int *flags);
+/* After a state event at t (found alone, no time event) whose iteration
+ * changed nothing (x, v and no flags; e.g. a g leaving exactly 0 at the
+ * start): when no other zero crossing and no time event comes before the
+ * end t1 of the solver step that found it, go on from there without a
+ * solver restart (the solver's own state is that of t1; a restart would
+ * throw away its step size and history): s->t = t1, x and v at t1, and 1 is
+ * returned. 0: restart at t as usual (x, v at t as before); -1: failed
+ * (reported). The solver must not have been used since the event was found. */
+int mdlc_events_resume(mdlc_events *e, mdlc_solver *s, double t);
 
 #endif

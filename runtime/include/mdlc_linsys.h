@@ -37,6 +37,8 @@ typedef struct {
     double *lmul;       /* band: the multipliers of elimination step k at lmul[k*max(kl,1)..] */
     double *dinv;       /* band: 1/pivot of each row */
     int fill;           /* band: U's upper bandwidth after the row swaps (ku .. kl + ku) */
+    int twist;          /* band: > 0 when the factors are tridiagonal_factor's (linsys.c),
+                           the row where its downward and upward eliminations meet */
     int *pos;           /* band: storage position of each pattern entry */
     double *lu;         /* the factors */
     int *piv;           /* pivot rows */

@@ -20,6 +20,8 @@
 #ifndef MDLC_SOLVER_H
 #define MDLC_SOLVER_H
 
+#include <stddef.h>
+
 #include "mdlc_model.h"
 
 typedef struct mdlc_solver mdlc_solver;
@@ -63,6 +65,10 @@ struct mdlc_solver {
      * exact_tout no method steps past tout): the event search (events.c)
      * checks the zero crossings step by step */
     int one_step;
+    /* after advance: f(s->t, s->x) when the method's last model evaluation
+     * was at exactly that point (v is then as mdlc_solver_eval left it
+     * there: the event search needs no evaluation of its own), else NULL */
+    const double *f_end;
 };
 
 /* What --stats prints; see mdlc_solver_get_stats. */
@@ -116,5 +122,7 @@ int mdlc_solver_fail(double t, const char *fmt, ...)
     ;
 /* The smallest step allowed at time t. */
 double mdlc_solver_hmin(double t);
+/* 1 when none of a[0..n) is inf or NaN, else 0 (a fast scan for large arrays). */
+int mdlc_all_finite(const double *a, size_t n);
 
 #endif

@@ -69,8 +69,10 @@ static int auto_advance(mdlc_solver *s, double tout)
         int st = w->inner.ops->advance(&w->inner, tout);
         pull_counters(s, &w->inner, &before);
         s->t = w->inner.t;
-        if (st != MDLC_WARNING)
+        if (st != MDLC_WARNING) {
+            s->f_end = w->inner.f_end;
             return st;
+        }
         /* stiff: continue with bdf from the last accepted point */
         double t = w->inner.t;
         mdlc_solver_free(&w->inner);

@@ -68,12 +68,15 @@
  * from a second-derivative estimate (as in dopri5's start).
  *
  * Speed. Per step the solver touches D once (accept_differences also makes
- * the next weights, predictor and order-selection norms); the predictor
- * and difference loops are written out per order; subnormal numbers are
- * flushed to zero while bdf runs (bdf_advance_flushed).
+ * the next weights, predictor and order-selection norms, and rescale the
+ * predictor for the new step); the predictor and difference loops are
+ * written out per order, each state's row read into registers and stored
+ * once, the rows aligned to cache lines; subnormal numbers are flushed to
+ * zero while bdf runs (bdf_advance_flushed).
  */
 #include <float.h>
 #include <math.h>
+#include <stdint.h>
 #include <stdlib.h>
 #include <string.h>
 
@@ -112,7 +115,7 @@ typedef struct {
     double crate;
     double nls_tol; /* Newton stops at this correction size (error-norm units) */
     double dnorm;   /* ||d|| when the Newton iteration knows it, else -1 */
-    int pred_valid; /* ypred, psi and d = 0 are set for the current D, h and k */
+    int pred_valid; /* ypred and psi are set for the current D, h and k */
     int raised;     /* the order was raised for the current step */
     int no_raise;   /* steps before the order may be raised again */
     double h_wanted; /* the step before it was cut to land on tout (0: none) */
@@ -146,11 +149,29 @@ static void set_weights(bdf_work *w, const double *y, double tol)
     default: BODY(5); break;                                                                       \
     }
 
-/* Rewrite D_0..D_k for the step h*r (see the header). */
+/* Row i of the predictor from the differences r[0..K]: p = sum_{j<=K} D_j,
+ * psi = sum_{j<=K} g_j D_j / g_k (the Newton iteration starts from d = 0).
+ * K is a constant where FOR_EACH_ORDER expands the callers, so the loops
+ * unroll and r stays in registers. */
+static inline void predict_row(bdf_work *w, int i, const double *r, int K, double ginv)
+{
+    double pred = r[0], psi = 0.0;
+#pragma GCC unroll 8
+    for (int j = 1; j <= K; j++) {
+        pred += r[j];
+        psi += GAMMA[j] * r[j];
+    }
+    w->ypred[i] = pred;
+    w->psi[i] = psi * ginv;
+}
+
+/* Rewrite D_0..D_k for the step h*r (see the header), and make the
+ * predictor for the new h in the same pass (the next Newton iteration needs
+ * it; a second rescale before that just makes it again). */
 static void rescale(bdf_work *w, double r)
 {
     int k = w->k, n = w->n;
-    double A[MAXORD + 1][MAXORD + 1], M[MAXORD + 1][MAXORD + 1];
+    double A[MAXORD + 1][MAXORD + 1], M[MAXORD + 1][MAXORD + 1], ginv = 1.0 / GAMMA[k];
     for (int l = 0; l <= k; l++) {
         double prod = 1.0;
         A[l][0] = 1.0;
@@ -170,22 +191,25 @@ static void rescale(bdf_work *w, double r)
         }
     /* M is upper triangular (the i-th difference of a polynomial of degree
      * j < i vanishes; the computed entries there are rounding noise), so D'_i
-     * needs D_i..D_k only and the rows can be rewritten in place, ascending */
+     * needs D_i..D_k only; D'_0 = D_0. The row is read into registers and
+     * written once. */
 #define RESCALE(K)                                                                                 \
     for (int q = 0; q < n; q++) {                                                                  \
-        double *row = w->D + (size_t)q * ND;                                                       \
-        for (int i = 1; i <= (K); i++) { /* D'_0 = D_0 */                                          \
+        double *row = w->D + (size_t)q * ND, x[MAXORD + 1];                                        \
+        _Pragma("GCC unroll 8") for (int j = 0; j <= (K); j++) x[j] = row[j];                      \
+        _Pragma("GCC unroll 8") for (int i = 1; i <= (K); i++) {                                   \
             double sum = 0.0;                                                                      \
-            for (int j = i; j <= (K); j++)                                                         \
-                sum += M[i][j] * row[j];                                                           \
-            row[i] = sum;                                                                          \
+            _Pragma("GCC unroll 8") for (int j = i; j <= (K); j++) sum += M[i][j] * x[j];          \
+            x[i] = sum;                                                                            \
         }                                                                                          \
+        _Pragma("GCC unroll 8") for (int j = 1; j <= (K); j++) row[j] = x[j];                      \
+        predict_row(w, q, x, (K), ginv);                                                           \
     }
     FOR_EACH_ORDER(RESCALE)
 #undef RESCALE
     w->h *= r;
     w->n_equal = 0;
-    w->pred_valid = 0;
+    w->pred_valid = 1;
 }
 
 /* A change of h that the error control did not ask for (landing on tout, and
@@ -267,7 +291,8 @@ static int bdf_init(mdlc_solver *s)
 {
     int n = s->model->n_states;
     bdf_work *w = calloc(1, sizeof *w);
-    double *mem = calloc((size_t)(ND + 8) * n + 1, sizeof(double));
+    /* + ND: room to align D (below) */
+    double *mem = calloc((size_t)(ND + 8) * n + ND + 1, sizeof(double));
     s->work = w;
     if (!w || !mem) {
         free(mem);
@@ -276,8 +301,10 @@ static int bdf_init(mdlc_solver *s)
     }
     w->mem = mem;
     w->n = n;
-    w->D = mem;
-    double *p = mem + (size_t)ND * n;
+    /* each state's row of differences on one 64-byte cache line: a row that
+     * straddles two lines costs split loads and stores in every per-state loop */
+    w->D = mem + (ND - ((uintptr_t)mem / sizeof(double)) % ND) % ND;
+    double *p = w->D + (size_t)ND * n;
     w->ypred = p;
     w->psi = p + n;
     w->d = p + 2 * n;
@@ -313,21 +340,7 @@ static int bdf_init(mdlc_solver *s)
     return MDLC_OK;
 }
 
-/* Row i of the predictor (k is a constant where FOR_EACH_ORDER expands it, so
- * the loop unrolls after inlining) */
-static inline void predict_row(bdf_work *w, int i, const double *row, int k, double ginv)
-{
-    double pred = row[0], psi = 0.0;
-    for (int j = 1; j <= k; j++) {
-        pred += row[j];
-        psi += GAMMA[j] * row[j];
-    }
-    w->ypred[i] = pred;
-    w->psi[i] = psi * ginv;
-    w->d[i] = 0.0;
-}
-
-/* predictor p = sum_{j<=k} D_j, psi = sum_{j<=k} g_j D_j / g_k, d = 0 */
+/* predictor p = sum_{j<=k} D_j, psi = sum_{j<=k} g_j D_j / g_k */
 static void predict(bdf_work *w)
 {
     int n = w->n, k = w->k;
@@ -344,24 +357,32 @@ static void predict(bdf_work *w)
  * model's evaluation evicts it from the cache between steps) returns the
  * squared weighted sums of the new D_k and D_{k+2} (the order selection's
  * error estimates, in the step's weights), sets the weights for the new y_n,
- * and makes the predictor of the next step for the same h and k (predict's
- * work; rescale invalidates it). */
-static void accept_differences(bdf_work *w, double tol, double *sum_k, double *sum_k2)
+ * makes the predictor of the next step for the same h and k (predict's
+ * work; rescale makes it anew), and stores the new y_n = D_0 in y unless
+ * it is NULL (one_step returns it after every step). */
+static void accept_differences(bdf_work *w, double tol, double *y, double *sum_k, double *sum_k2)
 {
     int n = w->n, k = w->k;
     double sk = 0.0, sk2 = 0.0, ginv = 1.0 / GAMMA[k];
+    /* the row is read into registers and written once: updating it in memory
+     * (D_j += D_{j+1} downwards, then the predictor's loads of the new D_j)
+     * stalled every state on store-to-load forwarding (a 16-byte load of two
+     * 8-byte stores is not forwarded): 60 us a step at 5000 states */
 #define ACCEPT(K)                                                                                  \
     for (int i = 0; i < n; i++) {                                                                  \
-        double *row = w->D + (size_t)i * ND, di = w->d[i], ew = w->ewt[i];                         \
-        double top = di - row[(K) + 1];                                                            \
-        row[(K) + 2] = top;                                                                        \
-        row[(K) + 1] = di;                                                                         \
-        for (int j = (K); j >= 0; j--)                                                             \
-            row[j] += row[j + 1];                                                                  \
-        sk += (row[K] * ew) * (row[K] * ew);                                                       \
+        double *row = w->D + (size_t)i * ND, x[ND], di = w->d[i], ew = w->ewt[i];                  \
+        _Pragma("GCC unroll 8") for (int j = 0; j <= (K) + 1; j++) x[j] = row[j];                  \
+        double top = di - x[(K) + 1];                                                              \
+        x[(K) + 2] = top;                                                                          \
+        x[(K) + 1] = di;                                                                           \
+        _Pragma("GCC unroll 8") for (int j = (K); j >= 0; j--) x[j] += x[j + 1];                   \
+        _Pragma("GCC unroll 8") for (int j = 0; j <= (K) + 2; j++) row[j] = x[j];                  \
+        sk += (x[K] * ew) * (x[K] * ew);                                                           \
         sk2 += (top * ew) * (top * ew);                                                            \
-        w->ewt[i] = 1.0 / (tol * (fabs(row[0]) + w->scale[i]));                                    \
-        predict_row(w, i, row, (K), ginv);                                                         \
+        w->ewt[i] = 1.0 / (tol * (fabs(x[0]) + w->scale[i]));                                      \
+        predict_row(w, i, x, (K), ginv);                                                           \
+        if (y)                                                                                     \
+            y[i] = x[0];                                                                           \
     }
     FOR_EACH_ORDER(ACCEPT)
 #undef ACCEPT
@@ -377,9 +398,8 @@ static int newton(mdlc_solver *s, bdf_work *w)
 {
     int n = w->n, k = w->k;
     double t1 = w->tn + w->h, c = w->h / GAMMA[k];
-    if (!w->pred_valid)
+    if (!w->pred_valid) /* (only the first step: accept_differences and rescale make it) */
         predict(w);
-    w->pred_valid = 0; /* d is overwritten below */
     w->dnorm = -1.0;
     int have_f = 0, st;
     if (!w->jac_valid || w->jac_age >= JAC_MAX_AGE) {
@@ -426,17 +446,28 @@ static int newton(mdlc_solver *s, bdf_work *w)
             if (st != MDLC_OK)
                 return st;
         }
-        for (int i = 0; i < n; i++)
-            w->del[i] = c * w->f[i] - w->psi[i] - w->d[i];
+        /* d = 0 in the first iteration: not stored by the predictor, not read here */
+        if (m == 0)
+            for (int i = 0; i < n; i++)
+                w->del[i] = c * w->f[i] - w->psi[i];
+        else
+            for (int i = 0; i < n; i++)
+                w->del[i] = c * w->f[i] - w->psi[i] - w->d[i];
         mdlc_linsys_solve(&w->jac.ls, w->del);
         s->n_newton++;
         double sum = 0.0; /* the weighted RMS norm of the correction, in the same pass */
-        for (int i = 0; i < n; i++) {
-            double di = w->del[i] * scale, e = di * w->ewt[i];
-            w->del[i] = di;
-            w->d[i] += di;
-            sum += e * e;
-        }
+        if (m == 0)
+            for (int i = 0; i < n; i++) {
+                double di = w->del[i] * scale, e = di * w->ewt[i];
+                w->d[i] = 0.0 + di; /* as d += di from d = 0 (the same zero, +0) */
+                sum += e * e;
+            }
+        else
+            for (int i = 0; i < n; i++) {
+                double di = w->del[i] * scale, e = di * w->ewt[i];
+                w->d[i] += di;
+                sum += e * e;
+            }
         double dn = sqrt(sum / n);
         if (!isfinite(dn)) {
             w->crate = 1.0;
@@ -448,7 +479,7 @@ static int newton(mdlc_solver *s, bdf_work *w)
             w->crate = fmax(0.3 * w->crate, dn / dn_prev);
         if (dn * fmin(1.0, fmax(w->crate, rate_floor)) <= w->nls_tol || dn == 0.0) {
             if (m == 0)
-                w->dnorm = dn; /* d = del */
+                w->dnorm = dn; /* the norm of d */
             return MDLC_OK;
         }
         if (m > 0 && dn > 2.0 * dn_prev)
@@ -589,7 +620,7 @@ static int bdf_advance(mdlc_solver *s, double tout)
         }
         /* accept: update the differences */
         double sum_k, sum_k2;
-        accept_differences(w, s->tol, &sum_k, &sum_k2);
+        accept_differences(w, s->tol, s->one_step ? s->x : NULL, &sum_k, &sum_k2);
         w->tn = landing ? tout : w->tn + w->h;
         w->n_equal++;
         w->jac_age++;
@@ -611,8 +642,7 @@ static int bdf_advance(mdlc_solver *s, double tout)
             w->h_wanted = 0.0;
         }
         fails = 0;
-        if (s->one_step) { /* return after each accepted step, never past tout */
-            current_state(w, s->x);
+        if (s->one_step) { /* return after each accepted step, never past tout (x is set) */
             s->t = w->tn;
             s->h = w->h;
             return MDLC_OK;

@@ -9,8 +9,10 @@
  * rejects the step and halves h. Steps are clipped to land on tout exactly;
  * a step shortened only for that keeps the previously proposed size for
  * the next step. The first step size comes from Hairer's heuristic. With
- * s->one_step, advance returns after each accepted step. Subnormal numbers
- * are flushed to zero while it runs (mdlc_solver_advance_flushed).
+ * s->one_step, advance returns after each accepted step; s->f_end then
+ * tells the event search that the last stage was evaluated at the point
+ * reached (FSAL). Subnormal numbers are flushed to zero while it runs
+ * (mdlc_solver_advance_flushed).
  * Return codes: see mdlc_solver.h.
  */
 #include <math.h>
@@ -100,18 +102,52 @@ static int dp_init(mdlc_solver *s)
     return MDLC_OK;
 }
 
+/* The stage loops, written out per stage J (a constant trip count: the sum
+ * over the earlier stages unrolls, and the loop over the states is a plain
+ * stream the compiler vectorizes; through w->k[l][i] in a loop over l it
+ * reloaded every pointer for every term). The terms are added in the same
+ * order as the straightforward loop, so the results are the same. */
+static void stage_state(int n, int J, double h, const double *x, double *const *k, double *y)
+{
+    const double *k0 = k[0], *k1 = k[1], *k2 = k[2], *k3 = k[3], *k4 = k[4], *k5 = k[5];
+    const double *a = A[J];
+    switch (J) {
+    case 1:
+        for (int i = 0; i < n; i++)
+            y[i] = x[i] + h * (0.0 + a[0] * k0[i]);
+        break;
+    case 2:
+        for (int i = 0; i < n; i++)
+            y[i] = x[i] + h * (0.0 + a[0] * k0[i] + a[1] * k1[i]);
+        break;
+    case 3:
+        for (int i = 0; i < n; i++)
+            y[i] = x[i] + h * (0.0 + a[0] * k0[i] + a[1] * k1[i] + a[2] * k2[i]);
+        break;
+    case 4:
+        for (int i = 0; i < n; i++)
+            y[i] = x[i] + h * (0.0 + a[0] * k0[i] + a[1] * k1[i] + a[2] * k2[i] + a[3] * k3[i]);
+        break;
+    case 5:
+        for (int i = 0; i < n; i++)
+            y[i] = x[i] + h * (0.0 + a[0] * k0[i] + a[1] * k1[i] + a[2] * k2[i] + a[3] * k3[i] +
+                               a[4] * k4[i]);
+        break;
+    default:
+        for (int i = 0; i < n; i++)
+            y[i] = x[i] + h * (0.0 + a[0] * k0[i] + a[1] * k1[i] + a[2] * k2[i] + a[3] * k3[i] +
+                               a[4] * k4[i] + a[5] * k5[i]);
+        break;
+    }
+}
+
 /* Stages 2..7 of a step of size h; returns the first failing status. */
 static int dp_stages(mdlc_solver *s, dp_work *w, double h)
 {
     int n = s->model->n_states;
     for (int j = 1; j < 7; j++) {
         double *y = j == 6 ? w->xn : w->xt;
-        for (int i = 0; i < n; i++) {
-            double sum = 0.0;
-            for (int l = 0; l < j; l++)
-                sum += A[j][l] * w->k[l][i];
-            y[i] = s->x[i] + h * sum;
-        }
+        stage_state(n, j, h, s->x, w->k, y);
         int st = mdlc_solver_eval(s, s->t + C[j] * h, y, w->k[j]);
         if (st != MDLC_OK)
             return st;
@@ -119,19 +155,25 @@ static int dp_stages(mdlc_solver *s, dp_work *w, double h)
     return MDLC_OK;
 }
 
-/* The scaled error estimate of the step just computed. */
+/* The scaled error estimate of the step just computed (E[1] = 0: k[1] is
+ * not read). */
 static double dp_error(const mdlc_solver *s, const dp_work *w, double h)
 {
     int n = s->model->n_states;
-    double err = 0.0;
+    const double *k0 = w->k[0], *k2 = w->k[2], *k3 = w->k[3], *k4 = w->k[4], *k5 = w->k[5],
+                 *k6 = w->k[6], *x = s->x, *xn = w->xn;
+    double err = 0.0, tol = s->tol;
     for (int i = 0; i < n; i++) {
-        double e = 0.0;
-        for (int j = 0; j < 7; j++)
-            e += E[j] * w->k[j][i];
-        double sc = s->tol + s->tol * fmax(fabs(s->x[i]), fabs(w->xn[i]));
-        if (!isfinite(w->xn[i]))
+        double e = E[0] * k0[i] + E[2] * k2[i] + E[3] * k3[i] + E[4] * k4[i] + E[5] * k5[i] +
+                   E[6] * k6[i];
+        if (!isfinite(xn[i]))
             return INFINITY;
-        err = fmax(err, fabs(h * e) / sc);
+        /* comparisons, not fmax (a libm call per use at -O2): no NaN can occur
+         * here (the stages are finite, mdlc_solver_eval checks) */
+        double ax = fabs(x[i]), axn = fabs(xn[i]), sc = tol + tol * (axn > ax ? axn : ax);
+        double ei = fabs(h * e) / sc;
+        if (ei > err)
+            err = ei;
     }
     return err;
 }
@@ -173,14 +215,17 @@ static int looks_stiff(dp_work *w, int n, double h)
  * land on an output time) rho, the spectral radius of df/dx at the accepted
  * point, is estimated by power iteration on finite-difference products J*u
  * (one model evaluation each), and two checks in a row with
- * h*rho > RADIUS_STIFF mean the step is held by stability. An accuracy-bound step that resolves its fastest mode keeps
- * h*rho well below 1 at the usual tolerances (dopri5's local error grows as
- * (h*lambda)^5), so the margin to 1.5 separates the two cases. Costs up to
+ * h*rho > RADIUS_STIFF mean the step is held by stability (a check that
+ * finds it so is repeated after RECHECK steps, not on the schedule). An
+ * accuracy-bound step that resolves its fastest mode keeps h*rho well below
+ * 1 at the usual tolerances (dopri5's local error grows as (h*lambda)^5),
+ * so the margin to 1.5 separates the two cases. Costs up to
  * POWER_ITERATIONS evaluations per check: about 1% of a long non-stiff run. */
 #define RADIUS_STIFF 1.5
 #define POWER_ITERATIONS 12
 #define FIRST_CHECK 20
 #define CHECK_EVERY 160
+#define RECHECK 4 /* steps to the confirming check after one that found h*rho large */
 
 /* A lower estimate of rho at (s->t, s->x), f0 = f(t, x); 0 when a model
  * evaluation fails. Works in the scaled norm |u_i| / (1 + |x_i|). */
@@ -233,8 +278,12 @@ static int radius_says_stiff(mdlc_solver *s, dp_work *w, double h)
     w->next_check = w->next_check < CHECK_EVERY ? 2 * w->next_check
                                                  : w->next_check + CHECK_EVERY;
     double rho = spectral_radius(s, w, w->k[0]);
-    if (h * rho > RADIUS_STIFF)
+    if (h * rho > RADIUS_STIFF) {
+        /* confirm soon: waiting for the regular schedule (up to 160 steps) would
+         * spend them all at the stability boundary */
+        w->next_check = w->n_accepted + RECHECK;
         return ++w->n_radius_stiff >= 2;
+    }
     w->n_radius_stiff = 0;
     return 0;
 }
@@ -255,6 +304,7 @@ static int dp_advance(mdlc_solver *s, double tout)
     dp_work *w = s->work;
     int n = s->model->n_states, rejected = 0;
     long steps = 0;
+    s->f_end = NULL;
     while (s->t < tout) {
         double h = s->h;
         int clipped = 0;
@@ -265,7 +315,9 @@ static int dp_advance(mdlc_solver *s, double tout)
         if (++steps > s->max_steps)
             return mdlc_solver_fail(s->t, "dopri5: more than %ld steps in one output interval"
                                     " (is the model stiff?)", s->max_steps);
+        double t_last = s->t + C[6] * h; /* where stage 7 evaluates (C[6] = 1) */
         int st = dp_stages(s, w, h);
+        long fevals = s->n_fevals;
         if (st != MDLC_OK && st != MDLC_DISCARD)
             return mdlc_solver_fail(s->t, "model evaluation failed in the step starting");
         double err = st == MDLC_DISCARD ? INFINITY : dp_error(s, w, h);
@@ -293,6 +345,9 @@ static int dp_advance(mdlc_solver *s, double tout)
         /* a step cut to land on tout says nothing about stability */
         if (w->detect && !stiff && !clipped)
             stiff = radius_says_stiff(s, w, h);
+        /* stage 7 was at (t, x) unless a landing on tout moved t by rounding
+         * or the radius check evaluated since */
+        s->f_end = s->t == t_last && s->n_fevals == fevals ? w->k[0] : NULL;
         if (stiff)
             return MDLC_WARNING;
         if (s->one_step)

@@ -7,8 +7,11 @@
  * step: interpolate the state by the cubic Hermite polynomial through
  * (x, dx/dt) at both ends and bracket the earliest root with the Illinois
  * method (regula falsi that halves the retained end's value when the same
- * end moves twice, so the bracket shrinks on both sides). Time events are
- * integration targets that the solver hits exactly.
+ * end moves twice, so the bracket shrinks on both sides; a secant point at
+ * an end of the bracket is replaced by its midpoint, on the first iteration
+ * by a point just inside that end). Time events are integration targets
+ * that the solver hits exactly. An event that changes nothing need not
+ * restart the solver (mdlc_events_resume).
  */
 #include <math.h>
 #include <stdlib.h>
@@ -136,15 +139,42 @@ static int assertions(const mdlc_events *e, double t)
     return e->m->check_assertions(t, e->p, e->v) >= MDLC_ERROR ? MDLC_ERROR : MDLC_OK;
 }
 
-int mdlc_events_start(mdlc_events *e, double t)
+/* The start at (t, x) once f0 and g0 hold the values there (v consistent):
+ * the sides of the zero crossings, the assertions. */
+static int started(mdlc_events *e, double t)
 {
     e->t0 = t;
     memcpy(e->x0, e->x, (size_t)e->ns * sizeof *e->x);
-    if (point(e, t, e->x0, e->f0, e->g0) != MDLC_OK)
-        return MDLC_ERROR;
     for (int k = 0; k < e->nz; k++)
         e->side[k] = e->g0[k] > 0 ? 1.0 : e->g0[k] < 0 ? -1.0 : 0.0;
     return assertions(e, t);
+}
+
+int mdlc_events_start(mdlc_events *e, double t)
+{
+    if (point(e, t, e->x, e->f0, e->g0) != MDLC_OK)
+        return MDLC_ERROR;
+    return started(e, t);
+}
+
+int mdlc_events_resume(mdlc_events *e, mdlc_solver *s, double t)
+{
+    const mdlc_model *m = e->m;
+    double t1 = e->t_found, t_time;
+    if (!(t1 >= t) || (m->next_time_event && m->next_time_event(t, e->p, &t_time) &&
+                       t_time <= t1))
+        return 0;
+    memcpy(e->x, e->x1, (size_t)e->ns * sizeof *e->x);
+    if (point(e, t1, e->x, e->fc, e->gc) != MDLC_OK)
+        return -1;
+    if (any_crossed(e, e->gc)) { /* another crossing after t: back to the event */
+        memcpy(e->x, e->x0, (size_t)e->ns * sizeof *e->x);
+        return point(e, t, e->x, e->f0, e->g0) == MDLC_OK ? 0 : -1;
+    }
+    s->t = t1;
+    swap(&e->f0, &e->fc);
+    swap(&e->g0, &e->gc);
+    return started(e, t1) == MDLC_OK ? 1 : -1;
 }
 
 /* The earliest event in the step [t0, t1] (some g crossed between g0 and
@@ -163,8 +193,18 @@ static int locate(mdlc_events *e, double t1, int time_event_at_t1, double *te)
         int side = 0;
         for (int it = 0; it < MAX_ROOT_ITERATIONS && b - a > tol && fb != 0.0; it++) {
             double c = b - fb * (b - a) / (fb - fa);
-            if (!(c > a + 0.25 * tol && c < b - 0.25 * tol))
-                c = 0.5 * (a + b);
+            if (!(c > a + 0.25 * tol && c < b - 0.25 * tol)) {
+                /* the secant points at an end of the bracket. On the first try, test
+                 * just inside that end: a g that leaves 0 at the step's start
+                 * (fa == 0, e.g. `time < 0`) then takes one evaluation, not the ~27
+                 * bisections to narrow [t0, t1] to the tolerance; else bisect */
+                if (it == 0 && c <= a + 0.25 * tol)
+                    c = a + 0.5 * tol;
+                else if (it == 0 && c >= b - 0.25 * tol)
+                    c = b - 0.5 * tol;
+                else
+                    c = 0.5 * (a + b);
+            }
             hermite(e, t1, c, e->xc);
             if (search_point(e, c, e->xc, e->fc, e->gc) != MDLC_OK)
                 return MDLC_ERROR;
@@ -245,8 +285,16 @@ int mdlc_events_advance(mdlc_events *e, mdlc_solver *s, double tout, int *found)
             break;
         double t1 = s->t, te;
         memcpy(e->x1, e->x, (size_t)e->ns * sizeof *e->x);
-        if ((st = search_point(e, t1, e->x1, e->f1, e->g1)) != MDLC_OK)
+        if (s->f_end) { /* the solver's last evaluation was here: v is current */
+            memcpy(e->f1, s->f_end, (size_t)e->ns * sizeof *e->f1);
+            mdlc_report_clear();
+            if (e->nz > 0 && m->zero_crossings(t1, e->x1, e->p, e->v, e->g1) >= MDLC_DISCARD) {
+                st = mdlc_solver_fail(t1, "the zero-crossing functions failed");
+                break;
+            }
+        } else if ((st = search_point(e, t1, e->x1, e->f1, e->g1)) != MDLC_OK) {
             break;
+        }
         if (!any_crossed(e, e->g1)) {
             if ((st = assertions(e, t1)) != MDLC_OK)
                 break;
@@ -264,6 +312,7 @@ int mdlc_events_advance(mdlc_events *e, mdlc_solver *s, double tout, int *found)
             break;
         *found = MDLC_FOUND_STATE_EVENT;
         e->state_events++;
+        e->t_found = t1;
         if (time_event && te == target) {
             *found |= MDLC_FOUND_TIME_EVENT;
             e->time_events++;

@@ -144,12 +144,10 @@ static int model_status(int st)
 
 static int check_finite(const double *a, size_t n, double t)
 {
-    for (size_t k = 0; k < n; k++)
-        if (!isfinite(a[k])) {
-            mdlc_report(MDLC_DISCARD, "the state Jacobian is not finite at t=%.15g", t);
-            return MDLC_DISCARD;
-        }
-    return MDLC_OK;
+    if (mdlc_all_finite(a, n))
+        return MDLC_OK;
+    mdlc_report(MDLC_DISCARD, "the state Jacobian is not finite at t=%.15g", t);
+    return MDLC_DISCARD;
 }
 
 int mdlc_jac_eval(mdlc_jac *J, mdlc_solver *s, double t, const double *x, const double *f,

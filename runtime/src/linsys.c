@@ -15,8 +15,11 @@
  * forward solve applies interchange k and elimination k in turn (as LAPACK's
  * dgbtrf/dgbtrs do; this code is written from that description). U's rows
  * are stored divided by their pivots. A tridiagonal M that needs no
- * interchange (diagonally dominant: chains, ladders, 1-D diffusion) has its
- * own short factor and solve loops; the result is the same factorization.
+ * interchange (diagonally dominant: chains, ladders, 1-D diffusion) is
+ * factored from both ends towards the middle instead (a twisted
+ * factorization, see tridiagonal_factor: half the latency of the LU's
+ * chains). RCM is skipped when a lower bound of the band says the natural
+ * order cannot be beaten (band_cost_bound).
  */
 #include <math.h>
 #include <stdlib.h>
@@ -188,6 +191,45 @@ done:
 
 /* ---------------------------------------------------------------- set-up */
 
+/* whether column j of the CSC pattern holds row i (rows ascending; should they
+ * not be, an entry may be missed, which only lowers the bound below) */
+static int has_entry(const int *colptr, const int *rowind, int i, int j)
+{
+    int lo = colptr[j], hi = colptr[j + 1] - 1;
+    while (lo <= hi) {
+        int mid = lo + (hi - lo) / 2;
+        if (rowind[mid] == i)
+            return 1;
+        if (rowind[mid] < i)
+            lo = mid + 1;
+        else
+            hi = mid - 1;
+    }
+    return 0;
+}
+
+/* A lower bound of the band cost 2*kl + ku over all renumberings of the
+ * states: of two entries (i, j) and (j, i) one lies below and one above the
+ * diagonal, so a state with s such partners (at distinct positions) needs
+ * min(kl, ku) >= ceil(s/2); any off-diagonal entry needs a cost of 1. */
+static int band_cost_bound(int n, const int *colptr, const int *rowind)
+{
+    int smax = 0, off = 0;
+    for (int j = 0; j < n; j++) {
+        int s = 0;
+        for (int q = colptr[j]; q < colptr[j + 1]; q++) {
+            int i = rowind[q];
+            if (i != j) {
+                off = 1;
+                s += has_entry(colptr, rowind, j, i);
+            }
+        }
+        smax = s > smax ? s : smax;
+    }
+    int b = 3 * ((smax + 1) / 2);
+    return b > off ? b : off;
+}
+
 int mdlc_linsys_init(mdlc_linsys *L, int n, int nnz, const int *colptr, const int *rowind)
 {
     memset(L, 0, sizeof *L);
@@ -207,22 +249,11 @@ int mdlc_linsys_init(mdlc_linsys *L, int n, int nnz, const int *colptr, const in
         return -1;
     if (L->nnz && n >= 8) {
         int *perm = malloc((size_t)n * sizeof(int)), *iperm = malloc((size_t)n * sizeof(int));
-        if (!perm || !iperm || mdlc_rcm_order(n, colptr, rowind, perm) != 0) {
+        if (!perm || !iperm) {
             free(perm);
             free(iperm);
             return -1;
         }
-        for (int i = 0; i < n; i++)
-            iperm[perm[i]] = i;
-        int kl = 0, ku = 0;
-        for (int j = 0; j < n; j++)
-            for (int q = colptr[j]; q < colptr[j + 1]; q++) {
-                int d = iperm[rowind[q]] - iperm[j];
-                if (d > kl)
-                    kl = d;
-                if (-d > ku)
-                    ku = -d;
-            }
         int nkl = 0, nku = 0; /* the bandwidths of the natural order */
         for (int j = 0; j < n; j++)
             for (int q = colptr[j]; q < colptr[j + 1]; q++) {
@@ -230,7 +261,28 @@ int mdlc_linsys_init(mdlc_linsys *L, int n, int nnz, const int *colptr, const in
                 nkl = d > nkl ? d : nkl;
                 nku = -d > nku ? -d : nku;
             }
-        int natural = 2 * nkl + nku <= 2 * kl + ku;
+        /* RCM only when it might give a narrower band (a tridiagonal pattern
+         * cannot get one: RCM took most of the set-up time of a long chain) */
+        int kl = nkl, ku = nku, natural = 2 * nkl + nku <= band_cost_bound(n, colptr, rowind);
+        if (!natural) {
+            if (mdlc_rcm_order(n, colptr, rowind, perm) != 0) {
+                free(perm);
+                free(iperm);
+                return -1;
+            }
+            for (int i = 0; i < n; i++)
+                iperm[perm[i]] = i;
+            kl = ku = 0;
+            for (int j = 0; j < n; j++)
+                for (int q = colptr[j]; q < colptr[j + 1]; q++) {
+                    int d = iperm[rowind[q]] - iperm[j];
+                    if (d > kl)
+                        kl = d;
+                    if (-d > ku)
+                        ku = -d;
+                }
+            natural = 2 * nkl + nku <= 2 * kl + ku;
+        }
         if (natural) { /* already as narrow: keep it, no permutation */
             kl = nkl;
             ku = nku;
@@ -288,35 +340,93 @@ void mdlc_linsys_free(mdlc_linsys *L)
 
 #define AB(i, j) lu[(size_t)(i) * w + (j) - (i) + kl]
 
-/* Tridiagonal M (kl = ku = 1) while partial pivoting would not swap (|pivot|
- * >= |subdiagonal|, e.g. M diagonally dominant): the same factors as
- * band_factor without its general loops. Returns 0, -1 singular, or 1 when a
- * row swap is needed (lu is then half-eliminated: the caller re-assembles M). */
+/* Tridiagonal M (kl = ku = 1) when no elimination step below needs a row
+ * swap (|pivot| >= the entry it eliminates, e.g. M diagonally dominant): a
+ * twisted factorization. Rows 0..m-1 are eliminated downwards (as the LU
+ * does), rows n-1..m+1 upwards, and both meet in row m = n/2. Factor and
+ * solve are chains of dependent operations (each row waits for its
+ * neighbour's result), so they are latency-bound: the two halves' chains
+ * are independent and run interleaved, in about half the time of one chain
+ * over all n rows. With a: sub-, d: main, c: superdiagonal and the pivots p
+ * (downwards), q (upwards), the storage is: row i < m (., ., c_i/p_i),
+ * lmul[i] = a_{i+1}/p_i; row j > m (a_j/q_j, ., .), lmul[j] = c_{j-1}/q_j;
+ * dinv: 1/p_i, 1/q_j and for row m 1/(d_m minus what both sides eliminate).
+ * Returns 0, -1 singular, or 1 when a swap would be needed (nothing of M is
+ * changed then but c_i, a_j: the caller re-assembles M for band_factor). */
+#define TD(i, e) lu[(size_t)4 * (i) + (e)] /* e: 0 sub, 1 main, 2 superdiagonal */
 static int tridiagonal_factor(mdlc_linsys *L)
 {
-    int n = L->n;
-    double *lu = L->lu; /* row i: (i, i-1), (i, i), (i, i+1), fill */
-    for (int k = 0; k < n; k++) {
-        double *row = lu + (size_t)4 * k, p = row[1];
-        double b = k + 1 < n ? row[4] : 0.0;
-        if (fabs(b) > fabs(p))
+    int n = L->n, m = n / 2, mb = n - 1 - m; /* mb = m or m - 1 upward steps */
+    double *lu = L->lu, *lmul = L->lmul, *dinv = L->dinv;
+    double p = TD(0, 1), q = TD(n - 1, 1);
+    for (int s = 0; s < m; s++) {
+        int i = s, j = n - 1 - s;
+        double a = TD(i + 1, 0), c = TD(i, 2);
+        if (fabs(a) > fabs(p))
             return 1;
         if (!(fabs(p) >= PIVOT_MIN))
             return -1;
-        double inv = 1.0 / p;
-        L->piv[k] = k;
-        L->dinv[k] = inv;
-        if (k + 1 < n) {
-            double l = b * inv;
-            L->lmul[k] = l;
-            row[4] = 0.0;
-            row[5] -= l * row[2];
+        double pinv = 1.0 / p;
+        dinv[i] = pinv;
+        lmul[i] = a * pinv;
+        TD(i, 2) = c * pinv;
+        p = TD(i + 1, 1) - (a * c) * pinv; /* one multiply less on the chain than (a/p)*c */
+        if (s < mb) {
+            double cu = TD(j - 1, 2), au = TD(j, 0);
+            if (fabs(cu) > fabs(q))
+                return 1;
+            if (!(fabs(q) >= PIVOT_MIN))
+                return -1;
+            double qinv = 1.0 / q;
+            dinv[j] = qinv;
+            lmul[j] = cu * qinv;
+            TD(j, 0) = au * qinv;
+            q = TD(j - 1, 1) - (cu * au) * qinv;
         }
-        row[2] *= inv; /* U divided by the pivot, as band_factor leaves it */
     }
-    L->fill = 1;
+    /* row m: d_m minus the downward (a_m c_{m-1}/p_{m-1}) and upward (c_m a_{m+1}/q_{m+1}) parts */
+    double g = TD(m, 1) - TD(m, 0) * TD(m - 1, 2) - (m + 1 < n ? TD(m, 2) * TD(m + 1, 0) : 0.0);
+    if (!(fabs(g) >= PIVOT_MIN))
+        return -1;
+    dinv[m] = 1.0 / g;
+    L->fill = 1; /* (piv is not used with these factors) */
+    L->twist = m;
     return 0;
 }
+
+/* Solve with tridiagonal_factor's factors, both halves interleaved. */
+static void tridiagonal_solve(const mdlc_linsys *L, double *y)
+{
+    int n = L->n, m = L->twist, mb = n - 1 - m;
+    const double *lu = L->lu, *lmul = L->lmul, *dinv = L->dinv;
+    double z = y[0], u = y[n - 1];
+    for (int s = 1; s < m; s++) { /* eliminate: rows 1..m-1 downwards, n-2..m+1 upwards */
+        z = y[s] - lmul[s - 1] * z;
+        y[s] = z;
+        if (s < mb) {
+            int j = n - 1 - s;
+            u = y[j] - lmul[j + 1] * u;
+            y[j] = u;
+        }
+    }
+    double xm = y[m] - lmul[m - 1] * y[m - 1];
+    if (m + 1 < n)
+        xm -= lmul[m + 1] * y[m + 1];
+    xm *= dinv[m];
+    y[m] = xm;
+    z = u = xm;
+    for (int s = 1; s <= m; s++) { /* back substitution outwards: rows m-1..0 and m+1..n-1 */
+        int i = m - s;
+        z = y[i] * dinv[i] - TD(i, 2) * z;
+        y[i] = z;
+        if (s <= mb) {
+            int j = m + s;
+            u = y[j] * dinv[j] - TD(j, 0) * u;
+            y[j] = u;
+        }
+    }
+}
+#undef TD
 
 static int band_factor(mdlc_linsys *L)
 {
@@ -359,6 +469,7 @@ static int band_factor(mdlc_linsys *L)
         for (int d = 1; d <= kl + ku && i + d < n; d++)
             AB(i, i + d) *= L->dinv[i];
     L->fill = fill;
+    L->twist = 0;
     return 0;
 }
 
@@ -375,7 +486,9 @@ static void band_solve(const mdlc_linsys *L, double *b)
     if (perm)
         for (int i = 0; i < n; i++)
             y[i] = b[perm[i]];
-    if (kl == 1 && fill == 1) { /* tridiagonal, no swaps: lu row i = (., a_ii, u_i/p_i, .) */
+    if (L->twist > 0) {
+        tridiagonal_solve(L, y);
+    } else if (kl == 1 && fill == 1) { /* tridiagonal, no swaps: lu row i = (., a_ii, u_i/p_i, .) */
         double prev = y[0];
         for (int k = 1; k < n; k++) {
             prev = y[k] - lmul[k - 1] * prev;

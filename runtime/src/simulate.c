@@ -7,7 +7,9 @@
  * At an event before (or at) the output time: a row with the left limit,
  * the event iteration, a row with the values after it, a solver restart;
  * an event at an output time stands for that time's row (no third row);
- * an event whose iteration changed nothing (x, v, flags) writes no rows.
+ * an event whose iteration changed nothing (x, v, flags) writes no rows,
+ * and the solver goes on from where it was, without a restart, unless
+ * something else happens before that point (mdlc_events_resume).
  * terminate() stops after the event's rows (success). A progress line is
  * drawn on stderr when it is a terminal and the run is not quiet.
  */
@@ -66,6 +68,8 @@ static int progress(const mdlc_sim_options *o, double t, int last_pct)
 /* MDLC_OK, or MDLC_ERROR (reported) naming the first non-finite variable. */
 static int check_row(const mdlc_model *m, double t, const double *v)
 {
+    if (mdlc_all_finite(v, (size_t)m->n_vars))
+        return MDLC_OK;
     for (int i = 0; i < m->n_vars; i++)
         if (!isfinite(v[i])) {
             mdlc_report(MDLC_ERROR, "variable '%s' is %g at t=%.15g (the row is not written)",
@@ -184,6 +188,19 @@ int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc
             if (changed && (write_row(m, out, t, before + ns, &c_out) != MDLC_OK ||
                             write_row(m, out, t, v, &c_out) != MDLC_OK))
                 goto done;
+            if (!changed && found == MDLC_FOUND_STATE_EVENT) {
+                /* nothing to restart for: on from the end of the step that found it
+                 * (the next advance writes the output row if that is tout) */
+                int resumed = mdlc_events_resume(&ev, &s, t);
+                if (resumed < 0)
+                    goto done;
+                if (resumed) {
+                    t = s.t;
+                    if (show)
+                        pct = progress(o, t, pct);
+                    continue;
+                }
+            }
             if (!changed && t >= tout - 1e-10 * fmax(1.0, fabs(tout)) &&
                 write_row(m, out, t, v, &c_out) != MDLC_OK) /* the output row itself */
                 goto done;

@@ -4,6 +4,7 @@
  */
 #include <math.h>
 #include <stdarg.h>
+#include <stdint.h>
 #include <stdio.h>
 #include <string.h>
 
@@ -48,6 +49,7 @@ int mdlc_solver_init(mdlc_solver *s, const mdlc_solver_ops *ops, const mdlc_mode
 
 int mdlc_solver_advance(mdlc_solver *s, double tout)
 {
+    s->f_end = NULL; /* (a method that knows it sets it) */
     if (s->model->n_states == 0) { /* nothing to integrate */
         s->t = tout;
         return MDLC_OK;
@@ -68,6 +70,7 @@ int mdlc_solver_restart(mdlc_solver *s, double t)
     mdlc_solver_free(s);
     *s = old; /* options and counters */
     s->work = NULL;
+    s->f_end = NULL; /* it pointed into the old work */
     s->t = t;
     if (!s->ops->fixed_step)
         s->h = 0.0; /* automatic first step */
@@ -89,6 +92,20 @@ void mdlc_solver_get_stats(const mdlc_solver *s, mdlc_solver_stats *out)
     out->state_events = out->time_events = out->step_events = 0;
 }
 
+int mdlc_all_finite(const double *a, size_t n)
+{
+    /* branch-free (no early exit: about twice as fast as isfinite in a loop
+     * that stops at the first failure): an exponent of all ones (inf, NaN)
+     * plus 2^52 carries into bit 63 */
+    uint64_t any = 0;
+    for (size_t k = 0; k < n; k++) {
+        uint64_t u;
+        memcpy(&u, &a[k], sizeof u);
+        any |= (u & 0x7ff0000000000000u) + 0x0010000000000000u;
+    }
+    return !(any >> 63);
+}
+
 int mdlc_solver_eval(mdlc_solver *s, double t, const double *x, double *dx)
 {
     const mdlc_model *m = s->model;
@@ -101,6 +118,8 @@ int mdlc_solver_eval(mdlc_solver *s, double t, const double *x, double *dx)
         return MDLC_DISCARD;
     if (st != MDLC_OK && st != MDLC_WARNING)
         return MDLC_ERROR;
+    if (mdlc_all_finite(dx, (size_t)m->n_states))
+        return MDLC_OK;
     for (int k = 0; k < m->n_states; k++)
         if (!isfinite(dx[k])) {
             mdlc_report(MDLC_DISCARD, "the derivative of state '%s' is %g at t=%.15g",
