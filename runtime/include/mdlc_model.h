@@ -151,6 +151,12 @@ typedef struct mdlc_model {
      * it is the negative of v[j], -1 otherwise. The writer copies column j's
      * text when the values do agree, and formats v[k] when they do not. */
     const int *csv_same_as;
+
+    /* n_zero_crossings flags, or NULL (none set): 1 where the zero crossing
+     * is a relation of time with parameters alone (`time >= t0`), whose
+     * instant next_time_event reports: the runtime stops there as at any
+     * time event, so g need not be watched between events. */
+    const unsigned char *zero_crossing_on_time;
 } mdlc_model;
 
 /* event_update's `initial` argument: which special event this is */

@@ -10,8 +10,9 @@
  * end moves twice, so the bracket shrinks on both sides; a secant point at
  * an end of the bracket is replaced by its midpoint, on the first iteration
  * by a point just inside that end). Time events are integration targets
- * that the solver hits exactly. An event that changes nothing need not
- * restart the solver (mdlc_events_resume).
+ * that the solver hits exactly; a relation of time alone (the model's
+ * zero_crossing_on_time) is one, so its g is not watched. An event that
+ * changes nothing need not restart the solver (mdlc_events_resume).
  */
 #include <math.h>
 #include <stdlib.h>
@@ -35,7 +36,11 @@ int mdlc_events_init(mdlc_events *e, const mdlc_model *m, const double *p, doubl
     e->v = v;
     e->ns = ns;
     e->nz = nz;
-    e->stepwise = nz > 0 || m->check_assertions != NULL;
+    /* step by step only for what a time event cannot catch */
+    int watched = 0;
+    for (int k = 0; k < nz; k++)
+        watched += !(m->zero_crossing_on_time && m->zero_crossing_on_time[k]);
+    e->stepwise = watched > 0 || m->check_assertions != NULL;
     e->last_crossing = -1;
     e->mem = calloc(8 * n + 5 * z + 1, sizeof(double));
     if (!e->mem) {

@@ -254,3 +254,31 @@ def test_terminal_fires_once_at_the_end(tmp_path, simulate):
     assert np.array_equal(n, [0, 0, 0, 0, 0, 1])
     assert np.array_equal(r["xEnd"][:-1], [-1] * 5)
     assert r["xEnd"][-1] == pytest.approx(math.exp(-1), rel=1e-8)
+
+
+SWITCH_ON = """
+model SwitchOn
+  parameter Real t0 = 0.3;
+  Real x(start = 1, fixed = true);
+equation
+  der(x) = if time >= t0 then -x else 0;
+end SwitchOn;
+"""
+
+
+def test_a_relation_on_time_alone_is_a_time_event(tmp_path):
+    # x = 1 until t0, then exp(-(t - t0)); the switch is met as a time event, so the
+    # runtime need not watch its zero crossing step by step
+    path = write(tmp_path, "SwitchOn", SWITCH_ON)
+    out = tmp_path / "switch.csv"
+    proc = mdlc("simulate", path, "--stop-time", "1", "--tolerance", "1e-10", "--stats",
+                "--quiet", "--output", out)
+    assert proc.returncode == 0, proc.stderr
+    assert "time events           1" in proc.stderr, proc.stderr
+    assert "state events          0" in proc.stderr, proc.stderr
+    from mdlc.resultfile import read_csv
+    r = read_csv(out)
+    assert [t for t in event_times(r)] == [0.3]
+    after = r.time >= 0.3
+    assert np.allclose(r["x"][after][1:], np.exp(-(r.time[after][1:] - 0.3)), rtol=1e-8)
+    assert np.all(r["x"][r.time < 0.3] == 1.0)

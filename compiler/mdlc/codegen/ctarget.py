@@ -756,6 +756,7 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
         "time_relations": [{"index": j, "relation": k, "after": c_double(after)}
                            for j, (k, after) in enumerate(ev.time_relations)],
         "has_time_events": bool(info.samples or ev.time_relations),
+        "on_time": [int(k in {r for r, _ in ev.time_relations}) for k in range(len(info.relations))],
         "n_branches": branch_no,
         "n_assertions": len(info.assertions),
         "max_values": max_values,
