@@ -749,6 +749,7 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
                 and model.outputs[index[(n, 0)]][1].variability == "discrete"]
     pres = [{"memory": mem(pre_memory(n)), "var": names.var(index[(n, 0)])}
             for n in info.pre_variables if (n, 0) in index]
+    on_time = {k for k, _ in ev.time_relations}  # met as time events: not watched
     return {
         "n_relations": len(info.relations),
         "n_samples": len(info.samples),
@@ -756,7 +757,7 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
         "time_relations": [{"index": j, "relation": k, "after": c_double(after)}
                            for j, (k, after) in enumerate(ev.time_relations)],
         "has_time_events": bool(info.samples or ev.time_relations),
-        "on_time": [int(k in {r for r, _ in ev.time_relations}) for k in range(len(info.relations))],
+        "on_time": [int(k in on_time) for k in range(len(info.relations))],
         "n_branches": branch_no,
         "n_assertions": len(info.assertions),
         "max_values": max_values,
