@@ -55,8 +55,9 @@
  * A_lj = prod_{m<j} (m - l r)/j! (the interpolating polynomial at
  * t_n - l r h) and B_il = (-1)^l binom(i, l) (differences of those values).
  *
- * Layout: the differences are stored state-major (D[i*ND + j]), so every
- * per-step loop touches one cache line per state.
+ * Layout: the differences are stored order-major (D_j is an array over the
+ * states), so the per-step loops run over two states at a time (vec2.h),
+ * every lane doing the scalar operations in the scalar order.
  *
  * Output. Steps run past tout and the interpolating polynomial
  *     y(t_n + s h) = sum_j D_j prod_{m<j} (s + m)/j!
@@ -83,6 +84,7 @@
 #include "implicit.h"
 #include "mdlc_report.h"
 #include "mdlc_solver.h"
+#include "vec2.h"
 
 #define MAXORD 5
 #define MAX_NEWTON 4
@@ -100,8 +102,9 @@
 
 typedef struct {
     int n;
-    /* the differences, state-major: D_j of state i is D[i*ND + j] (all of a
-     * state's differences in one cache line; every per-step loop is per state) */
+    size_t np; /* n padded to whole vectors: the length of every array below */
+    /* the differences, order-major: D_j of state i is D[j*np + i]; the padding
+     * lanes of D, d and f stay 0 (scale 1, so their weights are finite) */
     double *D;
     double *ypred, *psi, *d, *del, *f, *ewt, *scale, *tmp;
     double *mem;
@@ -130,11 +133,16 @@ static const double GAMMA[MAXORD + 2] = {0.0,
                                          1.5 + 1.0 / 3.0 + 0.25 + 0.2,
                                          1.5 + 1.0 / 3.0 + 0.25 + 0.2 + 1.0 / 6.0};
 
+/* D_j, an array over the states */
+static inline double *diff(const bdf_work *w, int j) { return w->D + (size_t)j * w->np; }
+
 /* the error weights for y (init; accept_differences makes them on each step) */
 static void set_weights(bdf_work *w, const double *y, double tol)
 {
     for (int i = 0; i < w->n; i++)
         w->ewt[i] = 1.0 / (tol * (fabs(y[i]) + w->scale[i]));
+    for (size_t i = (size_t)w->n; i < w->np; i++)
+        w->ewt[i] = 1.0 / (tol * w->scale[i]);
 }
 
 /* The per-state loops of every step, written out for each order K (a
@@ -149,20 +157,20 @@ static void set_weights(bdf_work *w, const double *y, double tol)
     default: BODY(5); break;                                                                       \
     }
 
-/* Row i of the predictor from the differences r[0..K]: p = sum_{j<=K} D_j,
- * psi = sum_{j<=K} g_j D_j / g_k (the Newton iteration starts from d = 0).
- * K is a constant where FOR_EACH_ORDER expands the callers, so the loops
- * unroll and r stays in registers. */
-static inline void predict_row(bdf_work *w, int i, const double *r, int K, double ginv)
+/* The predictor of states i, i+1.. from their differences r[0..K]: p =
+ * sum_{j<=K} D_j, psi = sum_{j<=K} g_j D_j / g_k (the Newton iteration
+ * starts from d = 0). K is a constant where FOR_EACH_ORDER expands the
+ * callers, so the loops unroll and r stays in registers. */
+static inline void predict_lanes(bdf_work *w, size_t i, const vec2 *r, int K, vec2 ginv)
 {
-    double pred = r[0], psi = 0.0;
+    vec2 pred = r[0], psi = vec2_splat(0.0);
 #pragma GCC unroll 8
     for (int j = 1; j <= K; j++) {
         pred += r[j];
         psi += GAMMA[j] * r[j];
     }
-    w->ypred[i] = pred;
-    w->psi[i] = psi * ginv;
+    vec2_store(w->ypred + i, pred);
+    vec2_store(w->psi + i, psi * ginv);
 }
 
 /* Rewrite D_0..D_k for the step h*r (see the header), and make the
@@ -170,8 +178,13 @@ static inline void predict_row(bdf_work *w, int i, const double *r, int K, doubl
  * it; a second rescale before that just makes it again). */
 static void rescale(bdf_work *w, double r)
 {
-    int k = w->k, n = w->n;
-    double A[MAXORD + 1][MAXORD + 1], M[MAXORD + 1][MAXORD + 1], ginv = 1.0 / GAMMA[k];
+    int k = w->k;
+    size_t np = w->np;
+    double A[MAXORD + 1][MAXORD + 1], M[MAXORD + 1][MAXORD + 1];
+    vec2 ginv = vec2_splat(1.0 / GAMMA[k]);
+    double *Dj[MAXORD + 1];
+    for (int j = 0; j <= k; j++)
+        Dj[j] = diff(w, j);
     for (int l = 0; l <= k; l++) {
         double prod = 1.0;
         A[l][0] = 1.0;
@@ -191,19 +204,19 @@ static void rescale(bdf_work *w, double r)
         }
     /* M is upper triangular (the i-th difference of a polynomial of degree
      * j < i vanishes; the computed entries there are rounding noise), so D'_i
-     * needs D_i..D_k only; D'_0 = D_0. The row is read into registers and
-     * written once. */
+     * needs D_i..D_k only; D'_0 = D_0. The differences are read into
+     * registers and written once. */
 #define RESCALE(K)                                                                                 \
-    for (int q = 0; q < n; q++) {                                                                  \
-        double *row = w->D + (size_t)q * ND, x[MAXORD + 1];                                        \
-        _Pragma("GCC unroll 8") for (int j = 0; j <= (K); j++) x[j] = row[j];                      \
+    for (size_t q = 0; q < np; q += VEC2_WIDTH) {                                                  \
+        vec2 x[MAXORD + 1];                                                                        \
+        _Pragma("GCC unroll 8") for (int j = 0; j <= (K); j++) x[j] = vec2_load(Dj[j] + q);        \
         _Pragma("GCC unroll 8") for (int i = 1; i <= (K); i++) {                                   \
-            double sum = 0.0;                                                                      \
+            vec2 sum = vec2_splat(0.0);                                                            \
             _Pragma("GCC unroll 8") for (int j = i; j <= (K); j++) sum += M[i][j] * x[j];          \
             x[i] = sum;                                                                            \
         }                                                                                          \
-        _Pragma("GCC unroll 8") for (int j = 1; j <= (K); j++) row[j] = x[j];                      \
-        predict_row(w, q, x, (K), ginv);                                                           \
+        _Pragma("GCC unroll 8") for (int j = 1; j <= (K); j++) vec2_store(Dj[j] + q, x[j]);        \
+        predict_lanes(w, q, x, (K), ginv);                                                         \
     }
     FOR_EACH_ORDER(RESCALE)
 #undef RESCALE
@@ -234,10 +247,9 @@ static void interpolate(const bdf_work *w, double t, double *y)
     for (int j = 1; j <= w->k; j++)
         coef[j] = coef[j - 1] * (s + (j - 1)) / j;
     for (int q = 0; q < w->n; q++) {
-        const double *row = w->D + (size_t)q * ND;
         double sum = 0.0;
         for (int j = 0; j <= w->k; j++)
-            sum += coef[j] * row[j];
+            sum += coef[j] * w->D[(size_t)j * w->np + q];
         y[q] = sum;
     }
 }
@@ -245,16 +257,16 @@ static void interpolate(const bdf_work *w, double t, double *y)
 /* the state at tn: D_0 */
 static void current_state(const bdf_work *w, double *y)
 {
-    for (int q = 0; q < w->n; q++)
-        y[q] = w->D[(size_t)q * ND];
+    memcpy(y, w->D, (size_t)w->n * sizeof *y);
 }
 
 /* weighted RMS norm of D_j (+ add, when not NULL) */
 static double norm_diff(const bdf_work *w, int j, const double *add)
 {
+    const double *Dj = diff(w, j);
     double sum = 0.0;
     for (int q = 0; q < w->n; q++) {
-        double e = (w->D[(size_t)q * ND + j] + (add ? add[q] : 0.0)) * w->ewt[q];
+        double e = (Dj[q] + (add ? add[q] : 0.0)) * w->ewt[q];
         sum += e * e;
     }
     return w->n > 0 ? sqrt(sum / w->n) : 0.0;
@@ -290,9 +302,10 @@ static void bdf_free(mdlc_solver *s)
 static int bdf_init(mdlc_solver *s)
 {
     int n = s->model->n_states;
+    size_t np = vec2_padded((size_t)n);
     bdf_work *w = calloc(1, sizeof *w);
-    /* + ND: room to align D (below) */
-    double *mem = calloc((size_t)(ND + 8) * n + ND + 1, sizeof(double));
+    /* + 8: room to align the arrays to 64-byte lines (np is even: all stay aligned) */
+    double *mem = calloc((ND + 8) * np + 8, sizeof(double));
     s->work = w;
     if (!w || !mem) {
         free(mem);
@@ -301,18 +314,17 @@ static int bdf_init(mdlc_solver *s)
     }
     w->mem = mem;
     w->n = n;
-    /* each state's row of differences on one 64-byte cache line: a row that
-     * straddles two lines costs split loads and stores in every per-state loop */
-    w->D = mem + (ND - ((uintptr_t)mem / sizeof(double)) % ND) % ND;
-    double *p = w->D + (size_t)ND * n;
+    w->np = np;
+    w->D = mem + (8 - ((uintptr_t)mem / sizeof(double)) % 8) % 8;
+    double *p = w->D + ND * np;
     w->ypred = p;
-    w->psi = p + n;
-    w->d = p + 2 * n;
-    w->del = p + 3 * n;
-    w->f = p + 4 * n;
-    w->ewt = p + 5 * n;
-    w->scale = p + 6 * n;
-    w->tmp = p + 7 * n;
+    w->psi = p + np;
+    w->d = p + 2 * np;
+    w->del = p + 3 * np;
+    w->f = p + 4 * np;
+    w->ewt = p + 5 * np;
+    w->scale = p + 6 * np;
+    w->tmp = p + 7 * np;
     if (!(s->tol > 0)) {
         mdlc_report(MDLC_ERROR, "bdf: the tolerance must be positive (got %g)", s->tol);
         return MDLC_ERROR;
@@ -321,8 +333,9 @@ static int bdf_init(mdlc_solver *s)
         return MDLC_OK;
     if (mdlc_jac_init(&w->jac, s) != MDLC_OK)
         return MDLC_ERROR;
-    for (int i = 0; i < n; i++) {
-        double nom = s->model->state_nominal ? fabs(s->model->state_nominal[i]) : 1.0;
+    for (size_t i = 0; i < np; i++) {
+        double nom = s->model->state_nominal && i < (size_t)n ? fabs(s->model->state_nominal[i])
+                                                              : 1.0;
         w->scale[i] = nom > 0 && isfinite(nom) ? nom : 1.0;
     }
     if (mdlc_solver_eval(s, s->t, s->x, w->f) != MDLC_OK)
@@ -334,8 +347,8 @@ static int bdf_init(mdlc_solver *s)
     w->crate = 1.0;
     w->nls_tol = NLS_COEF;
     for (int i = 0; i < n; i++) {
-        w->D[(size_t)i * ND] = s->x[i];
-        w->D[(size_t)i * ND + 1] = w->h * w->f[i];
+        w->D[i] = s->x[i];
+        w->D[np + i] = w->h * w->f[i];
     }
     return MDLC_OK;
 }
@@ -343,11 +356,14 @@ static int bdf_init(mdlc_solver *s)
 /* predictor p = sum_{j<=k} D_j, psi = sum_{j<=k} g_j D_j / g_k */
 static void predict(bdf_work *w)
 {
-    int n = w->n, k = w->k;
-    double ginv = 1.0 / GAMMA[k];
+    int k = w->k;
+    vec2 ginv = vec2_splat(1.0 / GAMMA[k]);
 #define PREDICT(K)                                                                                 \
-    for (int i = 0; i < n; i++)                                                                    \
-        predict_row(w, i, w->D + (size_t)i * ND, (K), ginv);
+    for (size_t i = 0; i < w->np; i += VEC2_WIDTH) {                                               \
+        vec2 x[MAXORD + 1];                                                                        \
+        _Pragma("GCC unroll 8") for (int j = 0; j <= (K); j++) x[j] = vec2_load(diff(w, j) + i);   \
+        predict_lanes(w, i, x, (K), ginv);                                                         \
+    }
     FOR_EACH_ORDER(PREDICT)
 #undef PREDICT
 }
@@ -362,30 +378,39 @@ static void predict(bdf_work *w)
  * it is NULL (one_step returns it after every step). */
 static void accept_differences(bdf_work *w, double tol, double *y, double *sum_k, double *sum_k2)
 {
-    int n = w->n, k = w->k;
-    double sk = 0.0, sk2 = 0.0, ginv = 1.0 / GAMMA[k];
-    /* the row is read into registers and written once: updating it in memory
-     * (D_j += D_{j+1} downwards, then the predictor's loads of the new D_j)
-     * stalled every state on store-to-load forwarding (a 16-byte load of two
-     * 8-byte stores is not forwarded): 60 us a step at 5000 states */
+    int k = w->k;
+    size_t np = w->np;
+    double sk = 0.0, sk2 = 0.0;
+    vec2 ginv = vec2_splat(1.0 / GAMMA[k]), vtol = vec2_splat(tol), one = vec2_splat(1.0);
+    double *Dj[ND];
+    for (int j = 0; j <= k + 2; j++)
+        Dj[j] = diff(w, j);
+    /* the differences are read into registers and written once: updating them
+     * in memory (D_j += D_{j+1} downwards, then the predictor's loads of the
+     * new D_j) stalls on store-to-load forwarding */
 #define ACCEPT(K)                                                                                  \
-    for (int i = 0; i < n; i++) {                                                                  \
-        double *row = w->D + (size_t)i * ND, x[ND], di = w->d[i], ew = w->ewt[i];                  \
-        _Pragma("GCC unroll 8") for (int j = 0; j <= (K) + 1; j++) x[j] = row[j];                  \
-        double top = di - x[(K) + 1];                                                              \
+    for (size_t i = 0; i < np; i += VEC2_WIDTH) {                                                  \
+        vec2 x[ND], di = vec2_load(w->d + i), ew = vec2_load(w->ewt + i);                          \
+        _Pragma("GCC unroll 8") for (int j = 0; j <= (K) + 1; j++) x[j] = vec2_load(Dj[j] + i);    \
+        vec2 top = di - x[(K) + 1];                                                                \
         x[(K) + 2] = top;                                                                          \
         x[(K) + 1] = di;                                                                           \
         _Pragma("GCC unroll 8") for (int j = (K); j >= 0; j--) x[j] += x[j + 1];                   \
-        _Pragma("GCC unroll 8") for (int j = 0; j <= (K) + 2; j++) row[j] = x[j];                  \
-        sk += (x[K] * ew) * (x[K] * ew);                                                           \
-        sk2 += (top * ew) * (top * ew);                                                            \
-        w->ewt[i] = 1.0 / (tol * (fabs(x[0]) + w->scale[i]));                                      \
-        predict_row(w, i, x, (K), ginv);                                                           \
-        if (y)                                                                                     \
-            y[i] = x[0];                                                                           \
+        _Pragma("GCC unroll 8") for (int j = 0; j <= (K) + 2; j++) vec2_store(Dj[j] + i, x[j]);    \
+        vec2 ek = x[K] * ew, ek2 = top * ew;                                                       \
+        ek *= ek;                                                                                  \
+        ek2 *= ek2;                                                                                \
+        _Pragma("GCC unroll 2") for (int l = 0; l < VEC2_WIDTH; l++) {                             \
+            sk += vec2_lane(ek, l); /* in state order, as a scalar loop adds */                    \
+            sk2 += vec2_lane(ek2, l);                                                              \
+        }                                                                                          \
+        vec2_store(w->ewt + i, one / (vtol * (vec2_abs(x[0]) + vec2_load(w->scale + i))));         \
+        predict_lanes(w, i, x, (K), ginv);                                                         \
     }
     FOR_EACH_ORDER(ACCEPT)
 #undef ACCEPT
+    if (y)
+        memcpy(y, Dj[0], (size_t)w->n * sizeof *y);
     *sum_k = sk;
     *sum_k2 = sk2;
     w->pred_valid = 1;
@@ -429,6 +454,8 @@ static int newton(mdlc_solver *s, bdf_work *w)
         w->c_lu = c;
     }
     double g = c / w->c_lu, scale = c == w->c_lu ? 1.0 : 2.0 / (1.0 + g);
+    size_t np = w->np;
+    vec2 vc = vec2_splat(c);
     /* factors for c_lu != c contract the error of a linear problem by at most
      * |g-1|/(g+1), g = c/c_lu, in every mode (the scale makes the non-stiff and
      * the stiff limit equal): a floor for the carried rate */
@@ -438,8 +465,8 @@ static int newton(mdlc_solver *s, bdf_work *w)
         if (!(m == 0 && have_f)) {
             const double *y = w->ypred; /* + d, which is 0 in the first iteration */
             if (m > 0) {
-                for (int i = 0; i < n; i++)
-                    w->tmp[i] = w->ypred[i] + w->d[i];
+                for (size_t i = 0; i < np; i += VEC2_WIDTH)
+                    vec2_store(w->tmp + i, vec2_load(w->ypred + i) + vec2_load(w->d + i));
                 y = w->tmp;
             }
             st = mdlc_solver_eval(s, t1, y, w->f);
@@ -448,26 +475,25 @@ static int newton(mdlc_solver *s, bdf_work *w)
         }
         /* d = 0 in the first iteration: not stored by the predictor, not read here */
         if (m == 0)
-            for (int i = 0; i < n; i++)
-                w->del[i] = c * w->f[i] - w->psi[i];
+            for (size_t i = 0; i < np; i += VEC2_WIDTH)
+                vec2_store(w->del + i, vc * vec2_load(w->f + i) - vec2_load(w->psi + i));
         else
-            for (int i = 0; i < n; i++)
-                w->del[i] = c * w->f[i] - w->psi[i] - w->d[i];
+            for (size_t i = 0; i < np; i += VEC2_WIDTH)
+                vec2_store(w->del + i, vc * vec2_load(w->f + i) - vec2_load(w->psi + i) -
+                                           vec2_load(w->d + i));
         mdlc_linsys_solve(&w->jac.ls, w->del);
         s->n_newton++;
-        double sum = 0.0; /* the weighted RMS norm of the correction, in the same pass */
-        if (m == 0)
-            for (int i = 0; i < n; i++) {
-                double di = w->del[i] * scale, e = di * w->ewt[i];
-                w->d[i] = 0.0 + di; /* as d += di from d = 0 (the same zero, +0) */
-                sum += e * e;
-            }
-        else
-            for (int i = 0; i < n; i++) {
-                double di = w->del[i] * scale, e = di * w->ewt[i];
-                w->d[i] += di;
-                sum += e * e;
-            }
+        /* d += the correction, and the weighted RMS norm of the correction in the same pass
+         * (from d = 0 in the first iteration: 0 + di, the same zero) */
+        double sum = 0.0;
+        vec2 vscale = vec2_splat(scale), zero = vec2_splat(0.0);
+        for (size_t i = 0; i < np; i += VEC2_WIDTH) {
+            vec2 di = vec2_load(w->del + i) * vscale, e = di * vec2_load(w->ewt + i);
+            vec2_store(w->d + i, (m == 0 ? zero : vec2_load(w->d + i)) + di);
+            e *= e;
+            for (int l = 0; l < VEC2_WIDTH; l++)
+                sum += vec2_lane(e, l);
+        }
         double dn = sqrt(sum / n);
         if (!isfinite(dn)) {
             w->crate = 1.0;

@@ -10,6 +10,7 @@
 #include "check.h"
 #include "mdlc_report.h"
 #include "mdlc_sim.h"
+#include "mdlc_solver.h"
 
 extern const mdlc_model decay_model, oscillator_model, loop_model, fail_model;
 static const char *dir = ".";
@@ -275,6 +276,29 @@ static void test_report(void)
     CHECK(strcmp(mdlc_last_message(), "silent") == 0);
 }
 
+/* mdlc_all_finite against isfinite: every length up to 40 (the vector blocks
+ * and the scalar tail), one non-finite value at each position, and finite
+ * extremes (largest, subnormal, -0) that must pass */
+static void test_all_finite(void)
+{
+    const double bad[] = {INFINITY, -INFINITY, NAN};
+    const double good[] = {1.7976931348623157e308, -1.7976931348623157e308, 4.9e-324, -0.0};
+    double a[41] = {0};
+    for (size_t n = 0; n <= 40; n++) {
+        for (size_t i = 0; i < n; i++)
+            a[i] = good[i % 4] * (i % 3 ? 1.0 : -1.0);
+        CHECK(mdlc_all_finite(a, n));
+        for (size_t at = 0; at < n; at++)
+            for (size_t b = 0; b < 3; b++) {
+                double keep = a[at];
+                a[at] = bad[b];
+                CHECK(!mdlc_all_finite(a, n));
+                CHECK(mdlc_all_finite(a, at)); /* the values before it */
+                a[at] = keep;
+            }
+    }
+}
+
 int main(int argc, char **argv)
 {
     if (argc > 1)
@@ -289,5 +313,6 @@ int main(int argc, char **argv)
     test_failures();
     test_csv_quoting();
     test_report();
+    test_all_finite();
     return CHECK_DONE("test_solvers");
 }
