@@ -104,15 +104,19 @@ int mdlc_all_finite(const double *a, size_t n)
     /* eight at a time in four two-lane accumulators (2.3x the scalar loop) */
     typedef uint64_t u64x2 __attribute__((vector_size(16)));
     const u64x2 ve = {exponent, exponent}, vc = {carry, carry};
-    u64x2 acc[4] = {{0, 0}, {0, 0}, {0, 0}, {0, 0}};
-    for (; k + 8 <= n; k += 8)
-        for (int l = 0; l < 4; l++) {
-            u64x2 u;
-            memcpy(&u, &a[k + 2 * l], sizeof u);
-            acc[l] |= (u & ve) + vc;
-        }
-    for (int l = 0; l < 4; l++)
-        any |= acc[l][0] | acc[l][1];
+    u64x2 acc0 = {0, 0}, acc1 = acc0, acc2 = acc0, acc3 = acc0, u0, u1, u2, u3;
+    for (; k + 8 <= n; k += 8) {
+        memcpy(&u0, &a[k], sizeof u0);
+        memcpy(&u1, &a[k + 2], sizeof u1);
+        memcpy(&u2, &a[k + 4], sizeof u2);
+        memcpy(&u3, &a[k + 6], sizeof u3);
+        acc0 |= (u0 & ve) + vc;
+        acc1 |= (u1 & ve) + vc;
+        acc2 |= (u2 & ve) + vc;
+        acc3 |= (u3 & ve) + vc;
+    }
+    acc0 |= acc1 | acc2 | acc3;
+    any = acc0[0] | acc0[1];
 #endif
     for (; k < n; k++) {
         uint64_t u;
