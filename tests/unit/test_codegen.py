@@ -70,6 +70,7 @@ int main(int argc, char **argv)
     double *v = calloc((size_t)nv + 1, sizeof(double));
     double *dx = calloc((size_t)ns + 1, sizeof(double));
     double *J = calloc((size_t)(ns * ns) + 1, sizeof(double));
+    double *v_init = calloc((size_t)nv + 1, sizeof(double));
     printf("model %s\nguid %s\ncounts %d %d %d\njacobian %d\n", m->name, m->guid, ns, nv, np,
            m->jacobian != NULL);
     for (k = 0; k < nv; k++) printf("var %d [%s] [%s] [%s]\n", k, m->vars[k].name,
@@ -92,6 +93,7 @@ int main(int argc, char **argv)
     printf("init %d\n", status);
     put("x0", ns, x);
     put("v0", nv, v);
+    memcpy(v_init, v, (size_t)nv * sizeof(double));
     while (a < argc && strcmp(argv[a], "eval") == 0) {
         double t = atof(argv[a + 1]);
         a += 2;
@@ -104,8 +106,21 @@ int main(int argc, char **argv)
             printf("jac %d\n", m->jacobian(t, x, p, v, J));
             put("J", ns * ns, J);
         }
+        if (m->jacobian_sparse != NULL && m->jac_nnz > 0) { /* scattered to dense as "Js" */
+            double *nz = calloc((size_t)m->jac_nnz, sizeof(double));
+            int j, q;
+            /* from v as initialized (stale but for what it computes itself) */
+            memcpy(v, v_init, (size_t)nv * sizeof(double));
+            printf("jacs %d\n", m->jacobian_sparse(t, x, p, v, nz));
+            for (k = 0; k < ns * ns; k++) J[k] = 0.0;
+            for (j = 0; j < ns; j++)
+                for (q = m->jac_colptr[j]; q < m->jac_colptr[j + 1]; q++)
+                    J[m->jac_rowind[q] * ns + j] = nz[q];
+            put("Js", ns * ns, J);
+            free(nz);
+        }
     }
-    free(p); free(x); free(v); free(dx); free(J);
+    free(p); free(x); free(v); free(dx); free(J); free(v_init);
     return 0;
 }
 """
@@ -169,13 +184,13 @@ class Run:
         self.reports: list[str] = []
         for line in self.lines:
             key, _, rest = line.partition(" ")
-            if key in ("p", "x0", "v0", "v", "dx", "J"):
+            if key in ("p", "x0", "v0", "v", "dx", "J", "Js"):
                 k, val = rest.split()
                 series = self.values.setdefault(key, [])
                 if int(k) == 0 or not series:
                     series.append([])
                 series[-1].append(float(val))
-            elif key in ("bind", "init", "eval", "jac"):
+            elif key in ("bind", "init", "eval", "jac", "jacs"):
                 self.status.setdefault(key, []).append(int(rest))
             elif key == "var":
                 m = re.match(r"\d+ \[(.*)\] \[(.*)\] \[(.*)\]$", rest)

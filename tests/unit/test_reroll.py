@@ -146,6 +146,9 @@ def test_the_rerolled_chain_has_loops_and_exact_derivatives(tmp_path):
     assert run.status["eval"] == [0] and run.status["jac"] == [0]
     assert np.allclose(run.values["dx"][0], dx, rtol=1e-13, atol=1e-15)
     assert np.allclose(np.array(run.values["J"][0]).reshape(N, N), J, rtol=1e-13, atol=1e-15)
+    # the sparse entry point (what bdf calls) evaluates only the derivative path first
+    assert run.status["jacs"] == [0]
+    assert np.allclose(np.array(run.values["Js"][0]).reshape(N, N), J, rtol=1e-13, atol=1e-15)
 
 
 @pytest.mark.skipif(GCC is None, reason="gcc not found")
