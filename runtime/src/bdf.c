@@ -249,7 +249,7 @@ static void interpolate(const bdf_work *w, double t, double *y)
     for (int q = 0; q < w->n; q++) {
         double sum = 0.0;
         for (int j = 0; j <= w->k; j++)
-            sum += coef[j] * w->D[(size_t)j * w->np + q];
+            sum += coef[j] * w->D[(size_t)j * w->np + (size_t)q];
         y[q] = sum;
     }
 }
