@@ -84,8 +84,9 @@ int mdlc_events_advance(mdlc_events *e, mdlc_solver *s, double tout, int *found)
  * follow right after, e.g. `time >= 0.5` reached exactly at an output time). */
 int mdlc_events_on_boundary(const mdlc_events *e);
 /* The event iteration at t (v consistent with (t, x)): the storm check
- * (unless initial), model->event_update, then mdlc_events_start(t). *flags
- * gets the MDLC_EVENT_* bits. MDLC_OK or MDLC_ERROR (reported). */
+ * (unless initial), model->event_update, then mdlc_events_start(t) (for the
+ * terminal event, MDLC_AT_TERMINAL, only the assertions: nothing follows).
+ * *flags gets the MDLC_EVENT_* bits. MDLC_OK or MDLC_ERROR (reported). */
 int mdlc_events_handle(mdlc_events *e, double t, int initial, int *flags);
 /* After a state event at t (found alone, no time event) whose iteration
  * changed nothing (x, v and no flags; e.g. a g leaving exactly 0 at the

@@ -382,5 +382,7 @@ int mdlc_events_handle(mdlc_events *e, double t, int initial, int *flags)
             return MDLC_ERROR;
         }
     }
+    if (initial == MDLC_AT_TERMINAL) /* nothing is integrated after it: only the assertions */
+        return assertions(e, t);     /* (v is consistent: event_update evaluates what it changes) */
     return mdlc_events_start(e, t);
 }

@@ -256,6 +256,32 @@ def test_terminal_fires_once_at_the_end(tmp_path, simulate):
     assert r["xEnd"][-1] == pytest.approx(math.exp(-1), rel=1e-8)
 
 
+TERMINAL_ASSERT = """
+model TermAssert
+  Real x(start = 1, fixed = true);
+  Real y(start = 0) "set only by the terminal event";
+equation
+  der(x) = -x;
+  when terminal() then
+    y = 5;
+  end when;
+  assert(y < 3, "y passed its limit");
+  annotation(experiment(StopTime = 1, Interval = 0.25));
+end TermAssert;
+"""
+
+
+def test_an_assertion_broken_by_the_terminal_event_fails_the_run(tmp_path):
+    # the terminal event is not followed by integration, but its values are still checked
+    from mdlc.resultfile import read_csv
+    out = tmp_path / "term.csv"
+    proc = mdlc("simulate", write(tmp_path, "TermAssert", TERMINAL_ASSERT), "--quiet",
+                "--output", out)
+    assert proc.returncode == 2, proc.stderr  # a run that failed while running
+    assert "assertion failed at t = 1: y passed its limit" in proc.stderr
+    assert read_csv(out).time[-1] == 1.0  # the rows up to the end are kept
+
+
 SWITCH_ON = """
 model SwitchOn
   parameter Real t0 = 0.3;
