@@ -43,8 +43,13 @@ typedef struct {
     double *mem;  /* the block all of the above live in */
     int detect;   /* stiffness detection on (for auto) */
     int n_stiff, n_nonstiff;
-    long n_accepted, next_check; /* the spectral-radius checks' schedule */
-    int n_radius_stiff;          /* consecutive checks that found h*rho large */
+    int stage_near; /* the last step's stage estimate has h*|lambda| > EARLY_HINT */
+    /* the spectral-radius checks (radius_says_stiff), counting accepted
+     * steps not cut short to land on tout */
+    long n_accepted, next_check, last_check; /* next on the schedule; the latest */
+    long gap;                                /* steps from the latest check to a triggered one */
+    double rho;                              /* the latest estimate (0: none yet) */
+    int n_radius_stiff;                      /* checks in a row that found h*rho large */
 } dp_work;
 
 /* max_i |y_i| / (tol + tol*|x_i|) */
@@ -189,6 +194,7 @@ static double dp_error(const mdlc_solver *s, const dp_work *w, double h)
  * work, while every explicit step on a stiff model is wasted. */
 #define STIFF_STEPS 8
 #define NONSTIFF_STEPS 4
+#define EARLY_HINT 0.25 /* for radius_says_stiff: a mode within a factor 13 of the boundary */
 static int looks_stiff(dp_work *w, int n, double h)
 {
     double num = 0.0, den = 0.0;
@@ -197,6 +203,7 @@ static int looks_stiff(dp_work *w, int n, double h)
         num += a * a;
         den += b * b;
     }
+    w->stage_near = den > 0.0 && h * h * num > EARLY_HINT * EARLY_HINT * den;
     if (den > 0.0 && h * h * num > 3.0 * 3.0 * den) {
         w->n_nonstiff = 0;
         if (++w->n_stiff >= STIFF_STEPS)
@@ -210,62 +217,77 @@ static int looks_stiff(dp_work *w, int n, double h)
 /* The second test, for stiff models whose fast modes stay weakly excited:
  * there the stage estimate above sees a mixture of modes, well below the
  * dominant |lambda|, and the step settles at h*rho ~ 2 (the error estimate
- * grows near the stability boundary) without ever crossing 3. So now and
- * then (after 20, 40, 80, then every 160 accepted steps not cut short to
- * land on an output time) rho, the spectral radius of df/dx at the accepted
- * point, is estimated by power iteration on finite-difference products J*u
- * (one model evaluation each), and two checks in a row with
- * h*rho > RADIUS_STIFF mean the step is held by stability (a check that
- * finds it so is repeated after RECHECK steps, not on the schedule). An
- * accuracy-bound step that resolves its fastest mode keeps h*rho well below
- * 1 at the usual tolerances (dopri5's local error grows as (h*lambda)^5),
- * so the margin to 1.5 separates the two cases. Costs up to
- * POWER_ITERATIONS evaluations per check: about 1% of a long non-stiff run. */
+ * grows near the stability boundary) without ever crossing 3. rho, the
+ * spectral radius of df/dx at the accepted point, is estimated by power
+ * iteration on finite-difference products J*u (one model evaluation each).
+ * Two checks RECHECK steps apart that find h*rho > RADIUS_STIFF, with h*rho
+ * above it by the first one's rho on the steps between, mean the step is
+ * held by stability. An accuracy-bound step that resolves its fastest mode
+ * keeps h*rho well below 1 at the usual tolerances (dopri5's local error
+ * grows as (h*lambda)^5), so the margin to 1.5 separates the two cases.
+ *
+ * When (counting accepted steps not cut short to land on an output time;
+ * the count starts anew at each restart after an event): after 20, 40, 80,
+ * then every 160 steps; after 5 too if the stage estimate of that step has
+ * h*|lambda| > EARLY_HINT (not always: each short stretch between events
+ * would pay for it); and on a step with h*rho > RADIUS_STIFF by the latest
+ * estimate (a product, no evaluation), RECHECK steps after a check that
+ * found it so, else at least gap steps after the latest check (TRIGGER_GAP,
+ * doubled by each such check that does not find it so: a step hovering near
+ * 1.5/rho cannot make checks frequent). On a stiff model the accuracy-bound
+ * step grows while the fast transient decays and reaches the stability
+ * boundary (h*rho ~ 3.3) a few steps after h*rho = 1.5: the latest estimate
+ * puts a check at that crossing, not at the schedule's next point (up to 160
+ * steps later). Each check costs up to POWER_ITERATIONS evaluations; where
+ * h*rho stays below 1.5 and the stage estimate below EARLY_HINT, only the
+ * schedule's (about 1% of a long non-stiff run). */
 #define RADIUS_STIFF 1.5
 #define POWER_ITERATIONS 12
 #define FIRST_CHECK 20
 #define CHECK_EVERY 160
-#define RECHECK 4 /* steps to the confirming check after one that found h*rho large */
+#define EARLY_CHECK 5
+#define RECHECK 2
+#define TRIGGER_GAP 4
 
 /* A lower estimate of rho at (s->t, s->x), f0 = f(t, x); 0 when a model
- * evaluation fails. Works in the scaled norm |u_i| / (1 + |x_i|). */
+ * evaluation fails. Works in the scaled norm |u_i| / (1 + |x_i|), with the
+ * reciprocal scales made once: no division per state in the iterations. */
 static double spectral_radius(mdlc_solver *s, dp_work *w, const double *f0)
 {
     int n = s->model->n_states;
-    double *u = w->k[1], *xp = w->k[2], *fp = w->k[3];
+    double *u = w->k[1], *xp = w->k[2], *fp = w->k[3], *sc = w->k[4];
+    const double *x = s->x;
     unsigned seed = 12345u; /* a fixed start: runs are reproducible */
+    double norm = 0.0;
     for (int i = 0; i < n; i++) {
         seed = seed * 1103515245u + 12345u;
-        u[i] = (1.0 + fabs(s->x[i])) * ((double)(seed >> 8 & 0xffff) / 65536.0 + 0.5);
+        sc[i] = 1.0 / (1.0 + fabs(x[i]));
+        double q = (double)(seed >> 8 & 0xffff) / 65536.0 + 0.5;
+        u[i] = q / sc[i];
+        norm += q * q;
     }
+    norm = sqrt(norm);
+    const double eta = 1e-7; /* the perturbation's scaled size */
     double rho = 0.0;
     for (int it = 0; it < POWER_ITERATIONS; it++) {
-        double norm = 0.0;
-        for (int i = 0; i < n; i++) {
-            double q = u[i] / (1.0 + fabs(s->x[i]));
-            norm += q * q;
-        }
-        norm = sqrt(norm);
         if (!(norm > 0.0) || !isfinite(norm))
             return rho;
-        const double eta = 1e-7; /* the perturbation's scaled size */
+        double a = eta / norm;
         for (int i = 0; i < n; i++)
-            xp[i] = s->x[i] + eta * u[i] / norm;
+            xp[i] = x[i] + a * u[i];
         if (mdlc_solver_eval(s, s->t, xp, fp) != MDLC_OK)
             return 0.0;
-        /* u <- J*u/|u|; |J*u/|u|| is the new estimate */
-        double est = 0.0;
+        /* u <- J*u/|u|; |J*u/|u|| is the new estimate and the next |u| */
+        double est = 0.0, b = 1.0 / eta;
         for (int i = 0; i < n; i++) {
-            u[i] = (fp[i] - f0[i]) / eta;
-            double q = u[i] / (1.0 + fabs(s->x[i]));
+            u[i] = (fp[i] - f0[i]) * b;
+            double q = u[i] * sc[i];
             est += q * q;
         }
         est = sqrt(est);
-        if (fabs(est - rho) <= 1e-2 * est) {
-            rho = est;
-            break;
-        }
-        rho = est;
+        if (fabs(est - rho) <= 1e-2 * est)
+            return est;
+        rho = norm = est;
     }
     return rho;
 }
@@ -273,17 +295,22 @@ static double spectral_radius(mdlc_solver *s, dp_work *w, const double *f0)
 /* After an accepted step of size h to (s->t, s->x) with f = w->k[0]. */
 static int radius_says_stiff(mdlc_solver *s, dp_work *w, double h)
 {
-    if (++w->n_accepted < w->next_check)
+    long k = ++w->n_accepted;
+    int due = k >= w->next_check, triggered = 0;
+    if (h * w->rho > RADIUS_STIFF) /* by the latest estimate */
+        triggered = k >= w->last_check + (w->n_radius_stiff ? RECHECK : w->gap);
+    else /* fell back below: the check that found it large is not confirmed */
+        w->n_radius_stiff = 0;
+    if (!due && !triggered && !(k == EARLY_CHECK && w->stage_near))
         return 0;
-    w->next_check = w->next_check < CHECK_EVERY ? 2 * w->next_check
-                                                 : w->next_check + CHECK_EVERY;
-    double rho = spectral_radius(s, w, w->k[0]);
-    if (h * rho > RADIUS_STIFF) {
-        /* confirm soon: waiting for the regular schedule (up to 160 steps) would
-         * spend them all at the stability boundary */
-        w->next_check = w->n_accepted + RECHECK;
+    if (due)
+        w->next_check = k < CHECK_EVERY ? 2 * k : k + CHECK_EVERY;
+    w->last_check = k;
+    w->rho = spectral_radius(s, w, w->k[0]);
+    if (h * w->rho > RADIUS_STIFF)
         return ++w->n_radius_stiff >= 2;
-    }
+    if (triggered && !due)
+        w->gap *= 2;
     w->n_radius_stiff = 0;
     return 0;
 }
@@ -294,8 +321,12 @@ void mdlc_dopri5_detect_stiffness(mdlc_solver *s)
     if (w) {
         w->detect = 1;
         w->n_stiff = w->n_nonstiff = 0;
-        w->n_accepted = w->n_radius_stiff = 0;
+        w->stage_near = 0;
+        w->n_accepted = w->last_check = 0;
         w->next_check = FIRST_CHECK;
+        w->gap = TRIGGER_GAP;
+        w->rho = 0.0;
+        w->n_radius_stiff = 0;
     }
 }
 

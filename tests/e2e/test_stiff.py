@@ -155,3 +155,54 @@ def test_auto_finds_weakly_excited_stiffness(tmp_path):
     for k in (1, 2, 50, n):
         err = np.max(np.abs(np.interp(times, got.time, got[f"v{k}"]) - ref.y[k - 1]))
         assert err < 1e-4, (k, err)
+
+
+def _switch_time(solver_line: str) -> float | None:
+    m = re.match(r"auto: dopri5, bdf from t=([\d.eE+-]+)", solver_line)
+    return float(m.group(1)) if m else None
+
+
+@pytest.mark.parametrize("tol, after, before", [("1e-4", 0.001, 0.004), ("1e-6", 0.003, 0.006),
+                                                ("1e-8", 0.006, 0.012)])
+def test_auto_switches_where_the_ladder_step_passes_the_radius_bound(tmp_path, tol, after,
+                                                                   before):
+    """The step-driven RC ladder (100 sections, rho ~ 4000/s): dopri5's
+    accuracy-bound step grows while the fast transient decays and passes
+    h*rho = 1.5 at about t = 0.0014, 0.0034, 0.0064 (tolerance 1e-4, 1e-6,
+    1e-8). auto checks rho there (the latest estimate says so) and switches 2
+    steps later, not at the next point of the check schedule (after 20, 40,
+    80 steps: t = 0.0123, 0.0103, 0.038), and not before the crossing."""
+    text = (EXAMPLES / "Electrical" / "RCLadder.mdl").read_text()
+    model = tmp_path / "RCLadder.mdl"
+    model.write_text(text.replace("N = 10", "N = 100"))
+    out = tmp_path / "auto.csv"
+    proc = mdlc("simulate", model, "--stop-time", "10", "--interval", "1", "--tolerance", tol,
+                "--stats", "--quiet", "--output", out)
+    assert proc.returncode == 0, proc.stderr
+    t = _switch_time(stats(proc.stderr)["solver"])
+    assert t is not None and after < t < before, (tol, t)
+
+
+@pytest.mark.parametrize("example, tol", [("MultiBody/MissileSeeker.mdl", "1e-4"),
+                                          ("MultiBody/MissileSeeker.mdl", None),
+                                          ("Hydraulic/PumpCylinder.mdl", None)])
+def test_auto_keeps_dopri5_on_non_stiff_examples(tmp_path, example, tol):
+    """Non-stiff examples never switch, and auto's results are dopri5's bit for
+    bit: MissileSeeker's accuracy-bound step reaches h*rho ~ 0.9-1.0 (the
+    closest of the examples to the 1.5 bound), PumpCylinder's stage estimate
+    makes the check after 5 steps."""
+    model = EXAMPLES / example
+    flags = ["--tolerance", tol] if tol else []
+    runs = {}
+    for solver in ("auto", "dopri5"):
+        out = tmp_path / f"{solver}.csv"
+        proc = mdlc("simulate", model, "--solver", solver, *flags, "--stats", "--quiet",
+                    "--output", out)
+        assert proc.returncode == 0, proc.stderr
+        runs[solver] = (stats(proc.stderr), out.read_bytes())
+    st, csv = runs["auto"]
+    assert st["solver"] == "dopri5", st["solver"]
+    assert csv == runs["dopri5"][1]
+    assert st["steps"] == runs["dopri5"][0]["steps"]
+    extra = int(st["function evaluations"]) - int(runs["dopri5"][0]["function evaluations"])
+    assert 0 <= extra <= 12 * (5 + int(st["steps"]) // 160)

@@ -299,7 +299,8 @@ static void test_auto_nonstiff(void)
     CHECK(isnan(a.switch_time));
     CHECK(strcmp(a.current_method, "dopri5") == 0);
     /* the same steps; auto's spectral-radius checks cost at most 12
-     * evaluations each, at 20, 40, 80 and then every 160 steps */
+     * evaluations each, at 20, 40, 80 and then every 160 steps (at 5 too
+     * when the stage estimate has h*|lambda| > 0.25) */
     CHECK(a.n_steps == d.n_steps && a.n_fevals >= d.n_fevals);
     CHECK(a.n_fevals - d.n_fevals <= 12 * (4 + a.n_steps / 160));
     printf("auto oscillator: %ld steps, %ld evaluations (dopri5 %ld)\n", a.n_steps, a.n_fevals,
