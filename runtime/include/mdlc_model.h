@@ -157,6 +157,11 @@ typedef struct mdlc_model {
      * instant next_time_event reports: the runtime stops there as at any
      * time event, so g need not be watched between events. */
     const unsigned char *zero_crossing_on_time;
+
+    /* 1 when the terminal event (event_update with MDLC_AT_TERMINAL) changes
+     * nothing: no when-clause reads terminal(). The runtime then writes no
+     * row after it and need not keep v to compare. 0: it may change v. */
+    int terminal_inert;
 } mdlc_model;
 
 /* event_update's `initial` argument: which special event this is */

@@ -95,10 +95,12 @@ static int write_row(const mdlc_model *m, mdlc_csv *out, double t, const double 
  * may change the last bits of a Newton block's unknowns). */
 static int row_changed(int n, const double *a, const double *b)
 {
-    for (int i = 0; i < n; i++)
-        if (fabs(a[i] - b[i]) > 1e-12 * fmax(1.0, fabs(a[i])))
-            return 1;
-    return 0;
+    int changed = 0;
+    for (int i = 0; i < n; i++) { /* no early exit, no call: the loop vectorizes */
+        double size = fabs(a[i]) > 1.0 ? fabs(a[i]) : 1.0;
+        changed |= fabs(a[i] - b[i]) > 1e-12 * size;
+    }
+    return changed;
 }
 
 static void terminated(double t)
@@ -224,10 +226,15 @@ int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc
         mdlc_solver_fail(t, "model evaluation failed");
         goto done;
     }
-    memcpy(before + ns, v, (size_t)m->n_vars * sizeof *v);
+    /* (a model whose terminal event changes nothing needs no copy to compare with:
+     * at 5000 RC sections the copy and the comparison were 5% of the run) */
+    int may_change = m->event_update && !m->terminal_inert;
+    if (may_change)
+        memcpy(before + ns, v, (size_t)m->n_vars * sizeof *v);
     if (mdlc_events_handle(&ev, t, MDLC_AT_TERMINAL, &flags) != MDLC_OK)
         goto done;
-    if (row_changed(m->n_vars, before + ns, v) && write_row(m, out, t, v, &c_out) != MDLC_OK)
+    if (may_change && row_changed(m->n_vars, before + ns, v) &&
+        write_row(m, out, t, v, &c_out) != MDLC_OK)
         goto done;
     st = MDLC_OK;
 done:

@@ -115,4 +115,4 @@ const mdlc_model mdlc_generated_model = {
     "Ball", "ball-guid", 2, 5, 6, vars, params, state_idx, der_idx,
     0.0, 3.0, 0.1, 1e-6, bind, initialize, evaluate, NULL,
     0, NULL, NULL, NULL, NULL,
-    8, 1, crossing_text, zero_crossings, event_update, NULL, check_assertions, NULL, NULL, NULL};
+    8, 1, crossing_text, zero_crossings, event_update, NULL, check_assertions, NULL, NULL, NULL, 1};

@@ -42,4 +42,4 @@ static int initialize(double t, const double *p, double *x, double *v)
 const mdlc_model mdlc_generated_model = {
     "Decay", "decay-guid", 1, 3, 5, vars, params, state_idx, der_idx,
     0.0, 1.0, 0.1, 1e-6, bind, initialize, evaluate, 0,
-    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};

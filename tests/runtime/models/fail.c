@@ -48,4 +48,4 @@ static int initialize(double t, const double *p, double *x, double *v)
 const mdlc_model mdlc_generated_model = {
     "Fail", "fail-guid", 1, 2, 2, vars, params, state_idx, der_idx,
     0.0, 1.0, 0.1, 1e-6, bind, initialize, evaluate, 0,
-    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};

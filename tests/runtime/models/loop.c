@@ -63,4 +63,4 @@ static int initialize(double t, const double *p, double *x, double *v)
 const mdlc_model mdlc_generated_model = {
     "Loop", "loop-guid", 1, 4, 1, vars, params, state_idx, der_idx,
     0.0, 2.0, 0.1, 1e-6, bind, initialize, evaluate, 0,
-    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};
+    0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0};

@@ -82,4 +82,4 @@ const mdlc_model mdlc_generated_model = {
     "Sampled", "sampled-guid", 1, 4, 2, vars, params, state_idx, der_idx,
     0.0, 1.0, 0.1, 1e-8, bind, initialize, evaluate, NULL,
     0, NULL, NULL, NULL, NULL,
-    8, 0, NULL, NULL, event_update, next_time_event, NULL, NULL, NULL, NULL};
+    8, 0, NULL, NULL, event_update, next_time_event, NULL, NULL, NULL, NULL, 1};

@@ -139,19 +139,19 @@ static int heat_jac_dense(double t, const double *x, const double *p, double *v,
 const mdlc_model heat_model = {
     "Heat", "heat-guid", N, 2 * N, 1, heat_vars, heat_params, heat_state_idx, heat_der_idx,
     0.0, 0.05, 0.005, 1e-6, heat_bind, heat_initialize, heat_evaluate, NULL,
-    NNZ, heat_colptr, heat_rowind, heat_jac_sparse, NULL, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
+    NNZ, heat_colptr, heat_rowind, heat_jac_sparse, NULL, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0};
 const mdlc_model heat_fd_model = {
     "HeatFD", "heat-guid", N, 2 * N, 1, heat_vars, heat_params, heat_state_idx, heat_der_idx,
     0.0, 0.05, 0.005, 1e-6, heat_bind, heat_initialize, heat_evaluate, NULL,
-    NNZ, heat_colptr, heat_rowind, NULL, NULL, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
+    NNZ, heat_colptr, heat_rowind, NULL, NULL, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0};
 const mdlc_model heat_dense_model = {
     "HeatDense", "heat-guid", N, 2 * N, 1, heat_vars, heat_params, heat_state_idx, heat_der_idx,
     0.0, 0.05, 0.005, 1e-6, heat_bind, heat_initialize, heat_evaluate, heat_jac_dense,
-    0, NULL, NULL, NULL, NULL, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
+    0, NULL, NULL, NULL, NULL, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0};
 const mdlc_model heat_none_model = {
     "HeatNone", "heat-guid", N, 2 * N, 1, heat_vars, heat_params, heat_state_idx, heat_der_idx,
     0.0, 0.05, 0.005, 1e-6, heat_bind, heat_initialize, heat_evaluate, NULL,
-    0, NULL, NULL, NULL, NULL, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
+    0, NULL, NULL, NULL, NULL, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0};
 
 /* ---------------------------------------------------------------- Robertson */
 
@@ -210,4 +210,4 @@ static int rober_jacobian(double t, const double *x, const double *p, double *v,
 const mdlc_model rober_model = {
     "Robertson", "rober-guid", 3, 6, 3, rober_vars, rober_params, rober_state_idx,
     rober_der_idx, 0.0, 40.0, 1.0, 1e-6, rober_bind, rober_initialize, rober_evaluate,
-    rober_jacobian, 0, NULL, NULL, NULL, rober_nominal, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL};
+    rober_jacobian, 0, NULL, NULL, NULL, rober_nominal, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0};

@@ -97,4 +97,4 @@ const mdlc_model mdlc_generated_model = {
     "TwoCross", "twocross-guid", 1, 4, 2, vars, params, state_idx, der_idx,
     0.0, 1.0, 0.3, 1e-6, bind, initialize, evaluate, NULL,
     0, NULL, NULL, NULL, NULL,
-    9, 2, crossing_text, zero_crossings, event_update, next_time_event, NULL, NULL, NULL, NULL};
+    9, 2, crossing_text, zero_crossings, event_update, next_time_event, NULL, NULL, NULL, NULL, 1};
