@@ -713,3 +713,45 @@ def test_loop_above_stack_limit_uses_heap(tmp_path, monkeypatch):
         lo, hi = (mid, hi) if mid + 0.01 * mid ** 3 < 3.0 else (lo, mid)
     assert out.status["eval"] == [0]
     assert all(close(val, lo, 1e-9) for val in out.values["v"][0][2:])
+
+
+def test_state_copies_follow_the_runs_of_consecutive_slots():
+    # derivative_vars copies x into v, derivatives v into dx: one memcpy per run of
+    # consecutive slots, an indexed loop when the slots are too scattered
+    from mdlc.codegen.ctarget import MAX_COPY_RUNS, _copy_lines, _slot_runs
+    slots = [7, 8, 9, 3, 4, 12]
+    runs = _slot_runs(slots)
+    assert runs == [(0, 7, 3), (3, 3, 2), (5, 12, 1)]
+    rebuilt = [slot + i for _, slot, n in runs for i in range(n)]
+    assert rebuilt == slots and [k for k, _, _ in runs] == [0, 3, 5]
+    assert _copy_lines(slots, "state_var_index", True) == [
+        "memcpy(v + 7, x + 0, 3 * sizeof(double));",
+        "memcpy(v + 3, x + 3, 2 * sizeof(double));",
+        "memcpy(v + 12, x + 5, 1 * sizeof(double));"]
+    assert _copy_lines([5, 6], "der_var_index", False) == [
+        "memcpy(dx + 0, v + 5, 2 * sizeof(double));"]
+    scattered = list(range(0, 4 * (MAX_COPY_RUNS + 1), 4))
+    assert _copy_lines(scattered, "der_var_index", False) == [
+        "for (k = 0; k < N_STATES; k++) {", "    dx[k] = v[der_var_index[k]];", "}"]
+
+
+@pytest.mark.parametrize("max_runs", [8, 1])
+def test_states_in_two_blocks_of_v_evaluate_right(tmp_path, monkeypatch, max_runs):
+    # the slots of x, y are 0 and 2, of der(x), der(y) 3 and 5: two runs each, copied
+    # by memcpy (max_runs 8) or through the index tables (max_runs 1)
+    from mdlc.codegen import ctarget
+    monkeypatch.setattr(ctarget, "MAX_COPY_RUNS", max_runs)
+    x, y, dx, dy, b, c = Var("x"), Var("y"), Var("x", 1), Var("y", 1), Var("b"), Var("c")
+    outputs = [(x, cont("x")), (b, cont("b")), (y, cont("y")), (dx, cont("x")),
+               (c, cont("c")), (dy, cont("y"))]
+    blocks = [explicit(b, b, mul(Num(2.0), x), mul(Num(2.0), x)),
+              explicit(dx, dx, sub(y, b), sub(y, b)),
+              explicit(c, c, mul(Num(3.0), y), mul(Num(3.0), y)),
+              explicit(dy, dy, sub(b, c), sub(b, c))]
+    model = CausalModel("two", [State("x", Num(1.0), True), State("y", Num(0.0), True)],
+                        outputs, [], blocks)
+    exe, files = build(model, tmp_path)
+    assert ("memcpy(v + 2, x + 1, 1 * sizeof(double));" in files["model.c"]) == (max_runs == 8)
+    out = run(exe, "eval", "0", "1.5", "4.0")
+    assert out.values["v"][0] == [1.5, 3.0, 4.0, 1.0, 12.0, -9.0]
+    assert out.values["dx"][0] == [1.0, -9.0]

@@ -464,6 +464,38 @@ def _param_table(model: CausalModel, kinds: list[str]) -> list[dict[str, str]]:
     return rows
 
 
+# at most this many runs of consecutive slots are copied run by run (memcpy);
+# a more scattered mapping goes through its index table
+MAX_COPY_RUNS = 8
+
+
+def _slot_runs(slots: list[int]) -> list[tuple[int, int, int]]:
+    """(first state, first slot, length) of each run of states whose v slots
+    are consecutive, in state order."""
+    runs: list[list[int]] = []
+    for k, slot in enumerate(slots):
+        if runs and slot == runs[-1][1] + runs[-1][2]:
+            runs[-1][2] += 1
+        else:
+            runs.append([k, slot, 1])
+    return [(k, slot, n) for k, slot, n in runs]
+
+
+def _copy_lines(slots: list[int], table: str, into_v: bool) -> list[str]:
+    """C statements between x-like (indexed by state) and v (through `table`):
+    x into v when into_v (`x`), else v into `dx`. Where the slots form a few
+    runs, one memcpy per run: the states' values and derivatives usually lie
+    in one or two blocks of v, and an indexed loop costs a load and a
+    dependent address per value on every model evaluation."""
+    runs = _slot_runs(slots)
+    if not slots or len(runs) > MAX_COPY_RUNS:
+        body = f"v[{table}[k]] = x[k];" if into_v else f"dx[k] = v[{table}[k]];"
+        return ["for (k = 0; k < N_STATES; k++) {", f"    {body}", "}"]
+    if into_v:
+        return [f"memcpy(v + {slot}, x + {k}, {n} * sizeof(double));" for k, slot, n in runs]
+    return [f"memcpy(dx + {k}, v + {slot}, {n} * sizeof(double));" for k, slot, n in runs]
+
+
 def _number_rows(values: list, fmt=str, per_row: int = 16) -> list[str]:
     """Numbers as C initializer rows ("1, 2, 3,")."""
     return [", ".join(fmt(x) for x in values[k:k + per_row]) + ","
@@ -606,6 +638,8 @@ def context(model: CausalModel) -> dict[str, Any]:
         "param_packed": _packed_params(params, param_quote) if packed else "",
         "csv_same_as": _number_rows(same) if (same := _csv_same_as(model, index)) else None,
         "state_var_index": _number_rows(state_slots) or ["0,"],
+        "states_into_v": _copy_lines(state_slots, "state_var_index", True),
+        "ders_from_v": _copy_lines(der_slots, "der_var_index", False),
         "der_var_index": _number_rows(der_slots) or ["0,"],
         "start_time": c_double(exp.start_time),
         "stop_time": c_double(exp.stop_time),
