@@ -286,6 +286,7 @@ int mdlc_fmu_reset(mdlc_fmu *f)
     f->init_stale = 1;
     f->last_successful_time = f->t;
     f->resume_h = 0.0;
+    f->stiff_checked = 0;
     f->event_cached = 0;
     f->mode = MDLC_FMU_INSTANTIATED;
     return MDLC_OK;
@@ -821,9 +822,10 @@ int mdlc_fmu_completed_step(mdlc_fmu *f, const char *fn, int *enter_event, int *
 
 /* ---------------------------------------------------------------- co-simulation */
 
-/* The simulator's default method (mdlc_sim_default_options: dopri5, switching to bdf
- * when the model turns out stiff), so a DoStep grid equal to the simulator's output
- * grid reproduces the simulator's CSV. */
+/* The simulator's default method (mdlc_sim_default_options: auto, bdf when the model
+ * is stiff from the start to the stop time, else dopri5 switching to bdf when it turns
+ * out stiff), so a DoStep grid equal to the simulator's output grid reproduces the
+ * simulator's CSV. */
 static int start_solver(mdlc_fmu *f)
 {
     mdlc_sim_options o;
@@ -834,6 +836,11 @@ static int start_solver(mdlc_fmu *f)
     model_begin(f);
     st = mdlc_solver_init(&f->solver, o.solver, f->model, f->p, f->x, f->v, f->t, f->resume_h,
                           f->tolerance);
+    /* stiff over the run from the first DoStep on: bdf at once (as the simulator);
+     * not again when an event restarts the integrator */
+    f->solver.t_end = f->stop_time;
+    f->solver.start_checked = f->stiff_checked;
+    f->stiff_checked = 1;
     if (st == MDLC_OK) /* the event search starts here too */
         st = mdlc_events_start(&f->events, f->t);
     model_end();

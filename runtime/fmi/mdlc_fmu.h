@@ -132,6 +132,7 @@ struct mdlc_fmu {
 
     mdlc_solver solver; /* co-simulation integrator (the simulator's default method) */
     int solver_ready;
+    int stiff_checked; /* auto's check for stiffness at the start was made (the first DoStep) */
     mdlc_events events;   /* co-simulation: the event search inside DoStep (events.c) */
     int event_done;       /* the event iteration ran at the current (t, x) */
     int model_terminated; /* the model called terminate() */

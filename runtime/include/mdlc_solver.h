@@ -61,6 +61,12 @@ struct mdlc_solver {
      * detected) and the time of the switch (NAN when none) */
     const char *current_method;
     double switch_time;
+    /* the end of the run when the caller knows it (set after init; 0: not
+     * known): auto starts with bdf when the model is stiff over the run from
+     * the start (auto.c). start_checked: 0 that check is still to be made,
+     * 1 made, 2 made and bdf chosen (restarts keep it) */
+    double t_end;
+    int start_checked;
     /* advance returns after every accepted step (s->t <= tout; with
      * exact_tout no method steps past tout): the event search (events.c)
      * checks the zero crossings step by step */
@@ -76,6 +82,7 @@ typedef struct {
     long steps, rejected, fevals, jevals, newton, newton_fails, lu;
     const char *method;
     double switch_time; /* auto: when it switched to bdf; NAN when it did not */
+    int switch_at_start; /* auto: bdf from the start (the model was stiff there) */
     double cpu_time;    /* mdlc_sim_run: CPU seconds in initialization and integration,
                            output excluded (0 from mdlc_solver_get_stats) */
     /* mdlc_sim_run: events handled (0 from mdlc_solver_get_stats); an event

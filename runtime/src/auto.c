@@ -6,7 +6,12 @@
  * the stability boundary by the stages' eigenvalue estimate, h*|lambda| > 3,
  * or two spectral-radius checks with h*rho > 1.5); at the first accepted
  * point where it fires, the run continues with bdf from there (order 1, its
- * first step chosen afresh). The switch is one-way: once stiff,
+ * first step chosen afresh). Before the first step, when the caller gave the
+ * end of the run (s->t_end), a model that is stiff over the whole run from
+ * the start (a real decaying dominant mode, rho*(t_end - t0) > 1e4: see
+ * mdlc_dopri5_stiff_at_start) goes to bdf at once: the explicit steps until
+ * the detection fires (20-40 on a stiff RC ladder, and bdf's restart) cost
+ * 10% of such a run. The switch is one-way: once stiff,
  * a model usually stays so (fast modes do not go away), and bdf is accurate
  * on non-stiff stretches too, only more expensive per step. Counters add
  * up over both methods; s->current_method and s->switch_time tell which
@@ -58,9 +63,34 @@ static int auto_init(mdlc_solver *s)
     return MDLC_OK;
 }
 
+/* continue with bdf from (t, s->x) */
+static int switch_to_bdf(mdlc_solver *s, auto_work *w, double t)
+{
+    mdlc_solver_free(&w->inner);
+    int st = mdlc_solver_init(&w->inner, &mdlc_bdf_ops, s->model, s->p, s->x, s->v, t, 0.0,
+                              s->tol);
+    s->n_fevals += w->inner.n_fevals;
+    w->stiff = 1;
+    s->current_method = "bdf";
+    s->switch_time = t;
+    return st;
+}
+
 static int auto_advance(mdlc_solver *s, double tout)
 {
     auto_work *w = s->work;
+    if (!s->start_checked && !w->stiff) {
+        s->start_checked = 1;
+        long fevals = w->inner.n_fevals;
+        int stiff = mdlc_dopri5_stiff_at_start(&w->inner, s->t_end);
+        s->n_fevals += w->inner.n_fevals - fevals;
+        if (stiff) {
+            s->start_checked = 2;
+            int st = switch_to_bdf(s, w, s->t);
+            if (st != MDLC_OK)
+                return st;
+        }
+    }
     for (;;) {
         mdlc_solver before = w->inner;
         w->inner.max_steps = s->max_steps;
@@ -74,14 +104,7 @@ static int auto_advance(mdlc_solver *s, double tout)
             return st;
         }
         /* stiff: continue with bdf from the last accepted point */
-        double t = w->inner.t;
-        mdlc_solver_free(&w->inner);
-        st = mdlc_solver_init(&w->inner, &mdlc_bdf_ops, s->model, s->p, s->x, s->v, t, 0.0,
-                              s->tol);
-        s->n_fevals += w->inner.n_fevals;
-        w->stiff = 1;
-        s->current_method = "bdf";
-        s->switch_time = t;
+        st = switch_to_bdf(s, w, w->inner.t);
         if (st != MDLC_OK || s->one_step) /* one_step: the stiff step was accepted */
             return st;
     }

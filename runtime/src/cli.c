@@ -50,9 +50,10 @@ static void print_help(const mdlc_model *m, const char *prog)
            "  --stop-time T       stop time (default %g)\n"
            "  --interval DT       output interval (default %g)\n"
            "  --tolerance TOL     relative and absolute tolerance (default %g)\n"
-           "  --solver NAME       auto (default: dopri5, switching to bdf when the model\n"
-           "                      turns out stiff), bdf (implicit, stiff), dopri5 (explicit\n"
-           "                      adaptive) or rk4 (fixed step)\n"
+           "  --solver NAME       auto (default: bdf when the model is stiff over the\n"
+           "                      whole run from the start, else dopri5, switching to bdf\n"
+           "                      when it turns out stiff), bdf (implicit, stiff), dopri5\n"
+           "                      (explicit adaptive) or rk4 (fixed step)\n"
            "  --step H            step of fixed-step solvers (default: the interval)\n"
            "  --param NAME=VALUE  set a free parameter (repeatable, see --list-vars)\n"
            "  --output FILE.csv   result file (default %s_res.csv, - for stdout)\n"
@@ -257,6 +258,9 @@ static void print_stats(const mdlc_solver_stats *st)
     fprintf(stderr, "statistics:\n");
     if (isnan(st->switch_time))
         fprintf(stderr, "  solver                %s\n", st->method);
+    else if (st->switch_at_start)
+        fprintf(stderr, "  solver                auto: bdf from the start (stiff at t=%.6g)\n",
+                st->switch_time);
     else
         fprintf(stderr, "  solver                auto: dopri5, bdf from t=%.6g (stiff)\n",
                 st->switch_time);

@@ -251,8 +251,11 @@ static int looks_stiff(dp_work *w, int n, double h)
 
 /* A lower estimate of rho at (s->t, s->x), f0 = f(t, x); 0 when a model
  * evaluation fails. Works in the scaled norm |u_i| / (1 + |x_i|), with the
- * reciprocal scales made once: no division per state in the iterations. */
-static double spectral_radius(mdlc_solver *s, dp_work *w, const double *f0)
+ * reciprocal scales made once: no division per state in the iterations.
+ * *cosine (when not NULL) gets <u, J u> / (|u| |J u|) for the last iterate u:
+ * near -1 when the dominant mode is a real decaying one (u then about its
+ * eigenvector), near 0 for a rotating (complex) pair; 0 when unknown. */
+static double spectral_radius(mdlc_solver *s, dp_work *w, const double *f0, double *cosine)
 {
     int n = s->model->n_states;
     double *u = w->k[1], *xp = w->k[2], *fp = w->k[3], *sc = w->k[4];
@@ -268,7 +271,9 @@ static double spectral_radius(mdlc_solver *s, dp_work *w, const double *f0)
     }
     norm = sqrt(norm);
     const double eta = 1e-7; /* the perturbation's scaled size */
-    double rho = 0.0;
+    double rho = 0.0, cos_last = 0.0;
+    if (cosine)
+        *cosine = 0.0;
     for (int it = 0; it < POWER_ITERATIONS; it++) {
         if (!(norm > 0.0) || !isfinite(norm))
             return rho;
@@ -278,13 +283,18 @@ static double spectral_radius(mdlc_solver *s, dp_work *w, const double *f0)
         if (mdlc_solver_eval(s, s->t, xp, fp) != MDLC_OK)
             return 0.0;
         /* u <- J*u/|u|; |J*u/|u|| is the new estimate and the next |u| */
-        double est = 0.0, b = 1.0 / eta;
+        double est = 0.0, dot = 0.0, b = 1.0 / eta;
         for (int i = 0; i < n; i++) {
+            double q_old = u[i] * sc[i];
             u[i] = (fp[i] - f0[i]) * b;
             double q = u[i] * sc[i];
             est += q * q;
+            dot += q_old * q;
         }
         est = sqrt(est);
+        cos_last = est > 0.0 ? dot / (norm * est) : 0.0;
+        if (cosine)
+            *cosine = cos_last;
         if (fabs(est - rho) <= 1e-2 * est)
             return est;
         rho = norm = est;
@@ -306,13 +316,33 @@ static int radius_says_stiff(mdlc_solver *s, dp_work *w, double h)
     if (due)
         w->next_check = k < CHECK_EVERY ? 2 * k : k + CHECK_EVERY;
     w->last_check = k;
-    w->rho = spectral_radius(s, w, w->k[0]);
+    w->rho = spectral_radius(s, w, w->k[0], NULL);
     if (h * w->rho > RADIUS_STIFF)
         return ++w->n_radius_stiff >= 2;
     if (triggered && !due)
         w->gap *= 2;
     w->n_radius_stiff = 0;
     return 0;
+}
+
+/* Stiff from the start: at (s->t, s->x) the dominant mode is a real decaying
+ * one (the power iteration's last iterate has cosine < -REAL_COSINE with its
+ * image) whose rate rho makes rho*(t_end - t) > STIFF_HORIZON. Explicit steps
+ * are then held below 3.3/rho for the whole run, STIFF_HORIZON/3.3 = 3000 of
+ * them at least (6 evaluations each), where bdf typically needs a few
+ * hundred: the margin keeps runs that dopri5 does better on explicit (fast
+ * modes that are oscillatory, or rates below the threshold). A model that
+ * only turns stiff later is caught by the checks while dopri5 runs. */
+#define REAL_COSINE 0.9
+#define STIFF_HORIZON 1e4
+int mdlc_dopri5_stiff_at_start(mdlc_solver *s, double t_end)
+{
+    dp_work *w = s->work;
+    if (!w || s->model->n_states == 0 || !(t_end > s->t) || !isfinite(t_end))
+        return 0;
+    double cosine;
+    double rho = spectral_radius(s, w, w->k[0], &cosine);
+    return cosine < -REAL_COSINE && rho * (t_end - s->t) > STIFF_HORIZON;
 }
 
 void mdlc_dopri5_detect_stiffness(mdlc_solver *s)
@@ -402,3 +432,4 @@ static void dp_free(mdlc_solver *s)
 }
 
 const mdlc_solver_ops mdlc_dopri5_ops = {"dopri5", 0, dp_init, dp_advance_flushed, dp_free};
+

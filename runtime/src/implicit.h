@@ -48,6 +48,11 @@ double mdlc_wrms(int n, const double *y, const double *w);
  * looks stiff (s->t, x there). */
 void mdlc_dopri5_detect_stiffness(mdlc_solver *s);
 
+/* 1 when the model is stiff at the start for a run to t_end (see dopri5.c):
+ * a dopri5 solver just initialized at (s->t, s->x). Costs up to 12 model
+ * evaluations; 0 when t_end is not after s->t. */
+int mdlc_dopri5_stiff_at_start(mdlc_solver *s, double t_end);
+
 /* advance(s, tout) with subnormal numbers flushed to zero (x86-64 SSE; see
  * solver.c), the floating-point mode restored on return: bdf and dopri5. */
 int mdlc_solver_advance_flushed(int (*advance)(mdlc_solver *, double), mdlc_solver *s,

@@ -155,6 +155,7 @@ int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc
     }
     if (mdlc_solver_init(&s, o->solver, m, p, x, v, t, h, o->tolerance) != MDLC_OK)
         goto done;
+    s.t_end = o->stop_time;
     for (long k = 1; k < n_out;) {
         double tout = mdlc_sim_output_time(o, k);
         s.exact_tout = k + 1 == n_out;

@@ -88,6 +88,7 @@ void mdlc_solver_get_stats(const mdlc_solver *s, mdlc_solver_stats *out)
     out->lu = s->n_lu;
     out->method = s->current_method ? s->current_method : (s->ops ? s->ops->name : "");
     out->switch_time = s->switch_time;
+    out->switch_at_start = s->start_checked == 2;
     out->cpu_time = 0.0;
     out->state_events = out->time_events = out->step_events = 0;
 }

@@ -176,7 +176,8 @@ def test_auto_switches_where_the_ladder_step_passes_the_radius_bound(tmp_path, t
     model = tmp_path / "RCLadder.mdl"
     model.write_text(text.replace("N = 10", "N = 100"))
     out = tmp_path / "auto.csv"
-    proc = mdlc("simulate", model, "--stop-time", "10", "--interval", "1", "--tolerance", tol,
+    # over 2 s, rho*(t_end - t0) ~ 7500 is below the bound of the start check: dopri5 starts
+    proc = mdlc("simulate", model, "--stop-time", "2", "--interval", "1", "--tolerance", tol,
                 "--stats", "--quiet", "--output", out)
     assert proc.returncode == 0, proc.stderr
     t = _switch_time(stats(proc.stderr)["solver"])
@@ -205,4 +206,33 @@ def test_auto_keeps_dopri5_on_non_stiff_examples(tmp_path, example, tol):
     assert csv == runs["dopri5"][1]
     assert st["steps"] == runs["dopri5"][0]["steps"]
     extra = int(st["function evaluations"]) - int(runs["dopri5"][0]["function evaluations"])
-    assert 0 <= extra <= 12 * (5 + int(st["steps"]) // 160)
+    # the checks at the start, after 5 steps and on the schedule: 12 evaluations at most each
+    assert 0 <= extra <= 12 * (6 + int(st["steps"]) // 160)
+
+
+@pytest.mark.parametrize("stop, from_start", [("10", True), ("2", False)])
+def test_auto_starts_with_bdf_when_stiff_over_the_whole_run(tmp_path, stop, from_start):
+    """The step-driven RC ladder (100 sections): its dominant mode is real and
+    decaying (rho ~ 3760/s at the start), so over 10 s explicit steps would be
+    held below 3.3/rho for the whole run (rho*T ~ 37600 > 1e4): auto takes bdf
+    before the first step, and then computes what bdf does. Over 2 s (rho*T ~
+    7500) dopri5 starts and the checks while it runs decide."""
+    text = (EXAMPLES / "Electrical" / "RCLadder.mdl").read_text()
+    model = tmp_path / "RCLadder.mdl"
+    model.write_text(text.replace("N = 10", "N = 100"))
+    runs = {}
+    for solver in ("auto", "bdf"):
+        out = tmp_path / f"{solver}.csv"
+        proc = mdlc("simulate", model, "--solver", solver, "--stop-time", stop, "--interval",
+                    "0.5", "--stats", "--quiet", "--output", out)
+        assert proc.returncode == 0, proc.stderr
+        runs[solver] = (stats(proc.stderr), out.read_bytes())
+    st, csv = runs["auto"]
+    if from_start:
+        assert st["solver"] == "auto: bdf from the start (stiff at t=0)", st["solver"]
+        assert csv == runs["bdf"][1]  # bdf's run, bit for bit
+        assert st["steps"] == runs["bdf"][0]["steps"]
+        extra = int(st["function evaluations"]) - int(runs["bdf"][0]["function evaluations"])
+        assert 0 < extra <= 12  # the power iteration of the check
+    else:
+        assert _switch_time(st["solver"]) is not None, st["solver"]

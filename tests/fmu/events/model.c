@@ -106,7 +106,8 @@ const mdlc_model mdlc_generated_model = {
     "Events", "{events-test-guid}", 1, 2, 3, vars, params, state_idx, der_idx,
     0.0, 2.0, 0.07, 1e-8, bind, initialize, evaluate, jacobian,
     0, NULL, NULL, NULL, NULL,
-    2, N_CROSSINGS, CROSSING_TEXT, ZERO_CROSSINGS, event_update, next_time_event, NULL, NULL, NULL, NULL};
+    2, N_CROSSINGS, CROSSING_TEXT, ZERO_CROSSINGS, event_update, next_time_event, NULL, NULL, NULL, NULL,
+    1};
 
 /* ---------------------------------------------------------------- fmu_model.c */
 
