@@ -12,6 +12,12 @@ solved by
   * casadi's cvodes integrator (SUNDIALS CVODES, BDF, sparse direct solver)
     on the same right-hand side as a casadi SX expression;
 
+and, for the ladder, a yardstick: stiff_bound.c (beside this file), the
+least work of a BDF code on this ladder alone that takes mdlc bdf's steps and
+factorizations (every pass a plain loop, -O3 -march=native, no model, no
+Jacobian, no output). scipy BDF's time over the bound's is the largest ratio
+any BDF code taking those steps could reach on this machine;
+
 with the same tolerances (rtol = tol, atol = tol*nominal, as the simulator's
 error test) and the same output times. Times are CPU seconds of the solve
 alone (the machine may be shared); ratios are relative to mdlc `auto`.
@@ -70,9 +76,34 @@ def run_mdlc(exe: Path, solver: str, stop: float, interval: float, tol: float, c
                               capture_output=True, text=True, check=True)
         m = re.search(r"CPU time\s+([0-9.eE+-]+) s", proc.stderr)
         steps = re.search(r"\n\s+steps\s+(\d+)", proc.stderr)
-        return float(m.group(1)), int(steps.group(1)) if steps else -1
-    seconds, steps = best(once)
-    return seconds, steps, read_csv(csv)
+        lu = re.search(r"\n\s+LU factorizations\s+(\d+)", proc.stderr)
+        return float(m.group(1)), (int(steps.group(1)) if steps else -1,
+                                   int(lu.group(1)) if lu else 1)
+    seconds, (steps, lu) = best(once)
+    return seconds, steps, lu, read_csv(csv)
+
+
+# ---------------------------------------------------------------- the bound
+
+def build_bound(tmp: Path) -> Path | None:
+    """stiff_bound.c compiled for this machine (None without a C compiler)."""
+    cc = os.environ.get("CC", "gcc")
+    src, exe = Path(__file__).with_name("stiff_bound.c"), tmp / "stiff_bound"
+    for flags in (["-O3", "-march=native"], ["-O3"]):
+        proc = subprocess.run([cc, "-std=c99", *flags, str(src), "-o", str(exe), "-lm"],
+                              capture_output=True, text=True)
+        if proc.returncode == 0:
+            return exe
+    return None
+
+
+def run_bound(exe: Path, n: int, steps: int, lu: int):
+    def once():
+        out = subprocess.run([str(exe), str(n), str(steps), str(max(lu, 1))],
+                             capture_output=True, text=True, check=True).stdout
+        return float(re.search(r"seconds ([0-9.eE+-]+)", out).group(1)), None
+    seconds, _ = best(once)
+    return seconds
 
 
 # ---------------------------------------------------------------- scipy
@@ -172,6 +203,11 @@ def report(name: str, states: int, results: dict, reference):
     if bdf and cv:
         print(f"  mdlc auto is {bdf[0] / base:.0f}x faster than scipy BDF "
               f"(goal >= 20x) and {cv[0] / base:.1f}x the speed of cvodes (goal >= 1)")
+    bound = results.get("bound")
+    if bdf and bound:
+        print(f"  the bound (an idealized BDF loop taking mdlc bdf's steps) is "
+              f"{bdf[0] / bound[0]:.0f}x faster than scipy BDF; mdlc auto takes "
+              f"{base / bound[0]:.2f}x its time")
 
 
 def load_average() -> str:
@@ -186,6 +222,7 @@ def main() -> None:
     src = (ROOT / "examples" / "Electrical" / "RCLadder.mdl").read_text()
     with tempfile.TemporaryDirectory() as tmp:
         tmp = Path(tmp)
+        bound_exe = build_bound(tmp)
         for n in SIZES:
             model = tmp / "RCLadder.mdl"
             model.write_text(src.replace("N = 10", f"N = {n}"))
@@ -195,11 +232,13 @@ def main() -> None:
             names = [f"C[{k}].v" for k in range(1, n + 1)]
             final = None
             for solver in ("auto", "bdf"):
-                sec, steps, res = run_mdlc(exe, solver, LADDER_STOP, 1.0, LADDER_TOL,
-                                           tmp / "out.csv")
+                sec, steps, lu, res = run_mdlc(exe, solver, LADDER_STOP, 1.0, LADDER_TOL,
+                                               tmp / "out.csv")
                 last = np.array([res[nm][-1] for nm in names])
                 final = last if final is None else final
                 results[f"mdlc {solver}"] = (sec, steps, last)
+            if bound_exe is not None:
+                results["bound"] = (run_bound(bound_exe, n, steps, lu), steps, None)
             f, jac, y0, x, ode = ladder_problem(n)
             for method in ("BDF", "Radau"):
                 sec, _, yf, nfev = run_scipy(method, f, jac, y0, grid, LADDER_TOL, LADDER_TOL)
@@ -214,8 +253,8 @@ def main() -> None:
         results = {}
         final = None
         for solver in ("auto", "bdf"):
-            sec, steps, res = run_mdlc(exe, solver, ROBER_STOP, ROBER_STOP / 10, ROBER_TOL,
-                                       tmp / "out.csv")
+            sec, steps, _, res = run_mdlc(exe, solver, ROBER_STOP, ROBER_STOP / 10, ROBER_TOL,
+                                          tmp / "out.csv")
             last = np.array([res[nm][-1] for nm in ("y1", "y2", "y3")])
             final = last if final is None else final
             results[f"mdlc {solver}"] = (sec, steps, last)
