@@ -252,9 +252,11 @@ static int looks_stiff(dp_work *w, int n, double h)
 /* A lower estimate of rho at (s->t, s->x), f0 = f(t, x); 0 when a model
  * evaluation fails. Works in the scaled norm |u_i| / (1 + |x_i|), with the
  * reciprocal scales made once: no division per state in the iterations.
- * *cosine (when not NULL) gets <u, J u> / (|u| |J u|) for the last iterate u:
- * near -1 when the dominant mode is a real decaying one (u then about its
- * eigenvector), near 0 for a rotating (complex) pair; 0 when unknown. */
+ * *cosine (when not NULL) gets the larger of <u, J u> / (|u| |J u|) for the
+ * last two iterates u: both near -1 when the dominant mode is a real
+ * decaying one (u then about its eigenvector, J u pointing the other way);
+ * for a rotating (complex) pair they swing between signs, one of them now
+ * and then near -1 (a mass-spring-damper's do); 1 when unknown. */
 static double spectral_radius(mdlc_solver *s, dp_work *w, const double *f0, double *cosine)
 {
     int n = s->model->n_states;
@@ -271,9 +273,9 @@ static double spectral_radius(mdlc_solver *s, dp_work *w, const double *f0, doub
     }
     norm = sqrt(norm);
     const double eta = 1e-7; /* the perturbation's scaled size */
-    double rho = 0.0, cos_last = 0.0;
+    double rho = 0.0, cos_prev = 1.0;
     if (cosine)
-        *cosine = 0.0;
+        *cosine = 1.0;
     for (int it = 0; it < POWER_ITERATIONS; it++) {
         if (!(norm > 0.0) || !isfinite(norm))
             return rho;
@@ -292,9 +294,10 @@ static double spectral_radius(mdlc_solver *s, dp_work *w, const double *f0, doub
             dot += q_old * q;
         }
         est = sqrt(est);
-        cos_last = est > 0.0 ? dot / (norm * est) : 0.0;
+        double cos_last = est > 0.0 ? dot / (norm * est) : 1.0;
         if (cosine)
-            *cosine = cos_last;
+            *cosine = fmax(cos_prev, cos_last);
+        cos_prev = cos_last;
         if (fabs(est - rho) <= 1e-2 * est)
             return est;
         rho = norm = est;
@@ -326,8 +329,8 @@ static int radius_says_stiff(mdlc_solver *s, dp_work *w, double h)
 }
 
 /* Stiff from the start: at (s->t, s->x) the dominant mode is a real decaying
- * one (the power iteration's last iterate has cosine < -REAL_COSINE with its
- * image) whose rate rho makes rho*(t_end - t) > STIFF_HORIZON. Explicit steps
+ * one (the power iteration's last two iterates have cosine < -REAL_COSINE
+ * with their images) whose rate rho makes rho*(t_end - t) > STIFF_HORIZON. Explicit steps
  * are then held below 3.3/rho for the whole run, STIFF_HORIZON/3.3 = 3000 of
  * them at least (6 evaluations each), where bdf typically needs a few
  * hundred: the margin keeps runs that dopri5 does better on explicit (fast
@@ -432,4 +435,5 @@ static void dp_free(mdlc_solver *s)
 }
 
 const mdlc_solver_ops mdlc_dopri5_ops = {"dopri5", 0, dp_init, dp_advance_flushed, dp_free};
+
 

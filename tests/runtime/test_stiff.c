@@ -13,7 +13,7 @@
 #include "mdlc_sim.h"
 
 extern const mdlc_model heat_model, heat_fd_model, heat_dense_model, heat_none_model, rober_model;
-extern const mdlc_model decay_model, oscillator_model;
+extern const mdlc_model decay_model, oscillator_model, damped_model;
 double heat_exact(double k, int g, double t);
 
 #define N 50
@@ -309,6 +309,60 @@ static void test_auto_nonstiff(void)
     mdlc_solver_free(&d);
 }
 
+/* heat from 0 to 0.05 s (outputs every 5 ms) by ops, told the run ends at t_end;
+ * the states at the end into x_end */
+static void heat_run(const mdlc_solver_ops *ops, double t_end, double *x_end,
+                     mdlc_solver_stats *stats)
+{
+    double p[1] = {1e4}, v[2 * N];
+    heat_model.initialize(0.0, p, x_end, v);
+    mdlc_solver s;
+    CHECK(mdlc_solver_init(&s, ops, &heat_model, p, x_end, v, 0.0, 0.0, 1e-6) == MDLC_OK);
+    s.t_end = t_end;
+    for (int k = 1; k <= 10; k++)
+        CHECK(mdlc_solver_advance(&s, 0.005 * k) == MDLC_OK);
+    mdlc_solver_get_stats(&s, stats);
+    mdlc_solver_free(&s);
+}
+
+/* auto's check at the start: bdf at once for a model whose dominant mode is
+ * real and decaying when rho*(t_end - t0) > 1e4 (heat: rho ~ 4e4/s), dopri5
+ * below that, and for an oscillator (its modes rotate) however long the run */
+static void test_auto_start(void)
+{
+    double xa[N], xb[N];
+    mdlc_solver_stats sa, sb;
+    heat_run(&mdlc_auto_ops, 1.0, xa, &sa); /* rho*T ~ 4e4 */
+    heat_run(&mdlc_bdf_ops, 1.0, xb, &sb);
+    printf("auto heat to 1 s: %s from t=%g%s, %ld steps (bdf %ld), %ld evaluations (bdf %ld)\n",
+           sa.method, sa.switch_time, sa.switch_at_start ? " (the start)" : "", sa.steps,
+           sb.steps, sa.fevals, sb.fevals);
+    CHECK(sa.switch_at_start && sa.switch_time == 0.0 && strcmp(sa.method, "bdf") == 0);
+    CHECK(sa.steps == sb.steps && memcmp(xa, xb, sizeof xa) == 0); /* bdf's run, bit for bit */
+    CHECK(sa.fevals > sb.fevals && sa.fevals <= sb.fevals + 12);
+    heat_run(&mdlc_auto_ops, 0.2, xa, &sa); /* rho*T ~ 8e3: dopri5 first, switching later */
+    CHECK(!sa.switch_at_start && sa.switch_time > 0.0);
+    heat_run(&mdlc_auto_ops, 0.0, xa, &sa); /* the end unknown: no check */
+    CHECK(!sa.switch_at_start && sa.switch_time > 0.0);
+
+    double p[1] = {1000.0}, x[2] = {1, 0}, v[4];
+    mdlc_solver s;
+    CHECK(mdlc_solver_init(&s, &mdlc_auto_ops, &oscillator_model, p, x, v, 0.0, 0, 1e-8) == MDLC_OK);
+    s.t_end = 100.0; /* rho*T = 1e5, but the dominant modes are +-1000i */
+    CHECK(mdlc_solver_advance(&s, 0.01) == MDLC_OK);
+    CHECK(s.start_checked == 1 && strcmp(s.current_method, "dopri5") == 0);
+    CHECK(fabs(x[0] - cos(10.0)) < 1e-6);
+    mdlc_solver_free(&s);
+    /* a damped pair whose last iterate alone looks real: the two last must */
+    double pd[2] = {5.0, 1.0}, xd[2], vd[4];
+    damped_model.initialize(0.0, pd, xd, vd);
+    CHECK(mdlc_solver_init(&s, &mdlc_auto_ops, &damped_model, pd, xd, vd, 0.0, 0, 1e-8) == MDLC_OK);
+    s.t_end = 1e4; /* rho*T ~ 5e4 */
+    CHECK(mdlc_solver_advance(&s, 0.01) == MDLC_OK);
+    CHECK(s.start_checked == 1 && strcmp(s.current_method, "dopri5") == 0);
+    mdlc_solver_free(&s);
+}
+
 /* bdf on the oscillator: interpolated output points, exact last point */
 static void test_bdf_oscillator(void)
 {
@@ -352,6 +406,7 @@ int main(void)
     test_landing();
     test_robertson();
     test_auto_nonstiff();
+    test_auto_start();
     test_bdf_oscillator();
     return CHECK_DONE("test_stiff");
 }

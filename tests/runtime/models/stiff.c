@@ -211,3 +211,41 @@ const mdlc_model rober_model = {
     "Robertson", "rober-guid", 3, 6, 3, rober_vars, rober_params, rober_state_idx,
     rober_der_idx, 0.0, 40.0, 1.0, 1e-6, rober_bind, rober_initialize, rober_evaluate,
     rober_jacobian, 0, NULL, NULL, NULL, rober_nominal, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0};
+
+/* ------------------------------------------------- a damped oscillator */
+
+/* x'' = -w^2 x - c x' (w = 5, c = 1: eigenvalues -0.5 +- 4.97i, not stiff).
+ * auto's power iteration at its start values ends on an iterate whose image
+ * points nearly the opposite way (cosine -0.976) while the iterate before
+ * does not (+0.97): a rotating pair that one cosine alone would take for a
+ * real decaying mode. */
+static const mdlc_var_info damped_vars[] = {{"x", "", ""}, {"vx", "", ""}, {"der(x)", "", ""},
+                                            {"der(vx)", "", ""}};
+static const mdlc_param_info damped_params[] = {{"w", "", "", 5.0, MDLC_PARAM_FREE, ""},
+                                                {"c", "", "", 1.0, MDLC_PARAM_FREE, ""}};
+static const int damped_state_idx[] = {0, 1}, damped_der_idx[] = {2, 3};
+
+static int damped_evaluate(double t, const double *x, const double *p, double *v, double *dx)
+{
+    (void)t;
+    dx[0] = x[1];
+    dx[1] = -p[0] * p[0] * x[0] - p[1] * x[1];
+    v[0] = x[0];
+    v[1] = x[1];
+    v[2] = dx[0];
+    v[3] = dx[1];
+    return MDLC_OK;
+}
+
+static int damped_initialize(double t, const double *p, double *x, double *v)
+{
+    double dx[2];
+    x[0] = 1.0;
+    x[1] = 0.0;
+    return damped_evaluate(t, x, p, v, dx);
+}
+
+const mdlc_model damped_model = {
+    "Damped", "damped-guid", 2, 4, 2, damped_vars, damped_params, damped_state_idx,
+    damped_der_idx, 0.0, 10.0, 0.1, 1e-6, rober_bind, damped_initialize, damped_evaluate,
+    NULL, 0, NULL, NULL, NULL, NULL, 0, 0, NULL, NULL, NULL, NULL, NULL, NULL, NULL, NULL, 0};
