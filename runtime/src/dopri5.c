@@ -330,12 +330,13 @@ static int radius_says_stiff(mdlc_solver *s, dp_work *w, double h)
 
 /* Stiff from the start: at (s->t, s->x) the dominant mode is a real decaying
  * one (the power iteration's last two iterates have cosine < -REAL_COSINE
- * with their images) whose rate rho makes rho*(t_end - t) > STIFF_HORIZON. Explicit steps
- * are then held below 3.3/rho for the whole run, STIFF_HORIZON/3.3 = 3000 of
- * them at least (6 evaluations each), where bdf typically needs a few
- * hundred: the margin keeps runs that dopri5 does better on explicit (fast
- * modes that are oscillatory, or rates below the threshold). A model that
- * only turns stiff later is caught by the checks while dopri5 runs. */
+ * with their images) whose rate rho makes rho*(t_end - t) > STIFF_HORIZON.
+ * Explicit steps are then held below 3.3/rho for the whole run,
+ * STIFF_HORIZON/3.3 = 3000 of them at least (6 evaluations each), where bdf
+ * typically needs a few hundred: the margin keeps runs that dopri5 does
+ * better on explicit (fast modes that are oscillatory, or rates below the
+ * threshold). A model that only turns stiff later is caught by the checks
+ * while dopri5 runs. */
 #define REAL_COSINE 0.9
 #define STIFF_HORIZON 1e4
 int mdlc_dopri5_stiff_at_start(mdlc_solver *s, double t_end)
