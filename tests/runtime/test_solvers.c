@@ -43,7 +43,7 @@ static void test_rk4(void)
     CHECK(steps == 4);
 
     /* oscillator, several output times */
-    double p[1] = {2.0}, x[2] = {1, 0}, v[4];
+    double p[2] = {2.0, 0.0}, x[2] = {1, 0}, v[4];
     mdlc_solver s;
     CHECK(mdlc_solver_init(&s, &mdlc_rk4_ops, &oscillator_model, p, x, v, 0.0, 0.01, 0) == MDLC_OK);
     for (int k = 1; k <= 100; k++) {
@@ -66,7 +66,7 @@ static void quiet_handler(void *ctx, int status, const char *msg)
 /* max error of the oscillator at t = 1..10 with DoPri5 at tolerance tol */
 static double osc_dopri5(double tol, long *steps)
 {
-    double p[1] = {2.0}, x[2] = {1, 0}, v[4], err = 0;
+    double p[2] = {2.0, 0.0}, x[2] = {1, 0}, v[4], err = 0;
     mdlc_solver s;
     CHECK(mdlc_solver_init(&s, &mdlc_dopri5_ops, &oscillator_model, p, x, v, 0.0, 0, tol) == MDLC_OK);
     for (int k = 1; k <= 10; k++) {
@@ -94,7 +94,7 @@ static void test_dopri5(void)
     CHECK(st4 < st6 && st6 < st8);
     CHECK(st6 < 1000);
     /* the step limit per advance() */
-    double p[1] = {2.0}, x[2] = {1, 0}, v[4];
+    double p[2] = {2.0, 0.0}, x[2] = {1, 0}, v[4];
     mdlc_solver s;
     mdlc_report_set_handler(quiet_handler, NULL);
     CHECK(mdlc_solver_init(&s, &mdlc_dopri5_ops, &oscillator_model, p, x, v, 0.0, 0, 1e-10) == MDLC_OK);

@@ -13,7 +13,7 @@
 #include "mdlc_sim.h"
 
 extern const mdlc_model heat_model, heat_fd_model, heat_dense_model, heat_none_model, rober_model;
-extern const mdlc_model decay_model, oscillator_model, damped_model;
+extern const mdlc_model decay_model, oscillator_model;
 double heat_exact(double k, int g, double t);
 
 #define N 50
@@ -289,7 +289,7 @@ static void test_robertson(void)
 /* non-stiff problems: auto stays explicit and matches dopri5's steps exactly */
 static void test_auto_nonstiff(void)
 {
-    double p[1] = {2.0}, x[2] = {1, 0}, x2[2] = {1, 0}, v[4];
+    double p[2] = {2.0, 0.0}, x[2] = {1, 0}, x2[2] = {1, 0}, v[4];
     mdlc_solver a, d;
     CHECK(mdlc_solver_init(&a, &mdlc_auto_ops, &oscillator_model, p, x, v, 0.0, 0, 1e-8) == MDLC_OK);
     CHECK(mdlc_solver_init(&d, &mdlc_dopri5_ops, &oscillator_model, p, x2, v, 0.0, 0, 1e-8) == MDLC_OK);
@@ -345,7 +345,7 @@ static void test_auto_start(void)
     heat_run(&mdlc_auto_ops, 0.0, xa, &sa); /* the end unknown: no check */
     CHECK(!sa.switch_at_start && sa.switch_time > 0.0);
 
-    double p[1] = {1000.0}, x[2] = {1, 0}, v[4];
+    double p[2] = {1000.0, 0.0}, x[2] = {1, 0}, v[4];
     mdlc_solver s;
     CHECK(mdlc_solver_init(&s, &mdlc_auto_ops, &oscillator_model, p, x, v, 0.0, 0, 1e-8) == MDLC_OK);
     s.t_end = 100.0; /* rho*T = 1e5, but the dominant modes are +-1000i */
@@ -353,10 +353,13 @@ static void test_auto_start(void)
     CHECK(s.start_checked == 1 && strcmp(s.current_method, "dopri5") == 0);
     CHECK(fabs(x[0] - cos(10.0)) < 1e-6);
     mdlc_solver_free(&s);
-    /* a damped pair whose last iterate alone looks real: the two last must */
-    double pd[2] = {5.0, 1.0}, xd[2], vd[4];
-    damped_model.initialize(0.0, pd, xd, vd);
-    CHECK(mdlc_solver_init(&s, &mdlc_auto_ops, &damped_model, pd, xd, vd, 0.0, 0, 1e-8) == MDLC_OK);
+    /* damped, w = 5, c = 1 (eigenvalues -0.5 +- 4.97i): the power iteration at the
+     * start values ends on an iterate whose image points nearly the opposite way
+     * (cosine -0.976) while the one before does not (+0.97), so one cosine alone
+     * would take the rotating pair for a real decaying mode; the two last must */
+    double pd[2] = {5.0, 1.0}, xd[2] = {1, 0}, vd[4];
+    CHECK(mdlc_solver_init(&s, &mdlc_auto_ops, &oscillator_model, pd, xd, vd, 0.0, 0, 1e-8) ==
+          MDLC_OK);
     s.t_end = 1e4; /* rho*T ~ 5e4 */
     CHECK(mdlc_solver_advance(&s, 0.01) == MDLC_OK);
     CHECK(s.start_checked == 1 && strcmp(s.current_method, "dopri5") == 0);
@@ -366,7 +369,7 @@ static void test_auto_start(void)
 /* bdf on the oscillator: interpolated output points, exact last point */
 static void test_bdf_oscillator(void)
 {
-    double p[1] = {2.0}, x[2] = {1, 0}, v[4], err = 0;
+    double p[2] = {2.0, 0.0}, x[2] = {1, 0}, v[4], err = 0;
     mdlc_solver s;
     CHECK(mdlc_solver_init(&s, &mdlc_bdf_ops, &oscillator_model, p, x, v, 0.0, 0, 1e-9) == MDLC_OK);
     for (int k = 1; k <= 100; k++) {
