@@ -65,12 +65,13 @@ int main(int argc, char **argv)
 {
     const mdlc_model *m = &mdlc_generated_model;
     int ns = m->n_states, nv = m->n_vars, np = m->n_params, k, a = 1, status;
+    int nw = m->n_work > nv ? m->n_work : nv; /* v: the variables, then event memory, hidden */
     double *p = calloc((size_t)np + 1, sizeof(double));
     double *x = calloc((size_t)ns + 1, sizeof(double));
-    double *v = calloc((size_t)nv + 1, sizeof(double));
+    double *v = calloc((size_t)nw + 1, sizeof(double));
     double *dx = calloc((size_t)ns + 1, sizeof(double));
     double *J = calloc((size_t)(ns * ns) + 1, sizeof(double));
-    double *v_init = calloc((size_t)nv + 1, sizeof(double));
+    double *v_init = calloc((size_t)nw + 1, sizeof(double));
     printf("model %s\nguid %s\ncounts %d %d %d\njacobian %d\n", m->name, m->guid, ns, nv, np,
            m->jacobian != NULL);
     for (k = 0; k < nv; k++) printf("var %d [%s] [%s] [%s]\n", k, m->vars[k].name,
@@ -93,7 +94,7 @@ int main(int argc, char **argv)
     printf("init %d\n", status);
     put("x0", ns, x);
     put("v0", nv, v);
-    memcpy(v_init, v, (size_t)nv * sizeof(double));
+    memcpy(v_init, v, (size_t)nw * sizeof(double));
     while (a < argc && strcmp(argv[a], "eval") == 0) {
         double t = atof(argv[a + 1]);
         a += 2;
@@ -110,7 +111,7 @@ int main(int argc, char **argv)
             double *nz = calloc((size_t)m->jac_nnz, sizeof(double));
             int j, q;
             /* from v as initialized (stale but for what it computes itself) */
-            memcpy(v, v_init, (size_t)nv * sizeof(double));
+            memcpy(v, v_init, (size_t)nw * sizeof(double));
             printf("jacs %d\n", m->jacobian_sparse(t, x, p, v, nz));
             for (k = 0; k < ns * ns; k++) J[k] = 0.0;
             for (j = 0; j < ns; j++)
