@@ -756,3 +756,38 @@ def test_states_in_two_blocks_of_v_evaluate_right(tmp_path, monkeypatch, max_run
     out = run(exe, "eval", "0", "1.5", "4.0")
     assert out.values["v"][0] == [1.5, 3.0, 4.0, 1.0, 12.0, -9.0]
     assert out.values["dx"][0] == [1.0, -9.0]
+
+
+def test_divisions_by_run_constant_values_become_multiplications(tmp_path):
+    # der(x) = (a - b)/k and a = x/k on the derivative path: one reciprocal of k for
+    # both (a v slot after the variables, set by initialize); b = a/x divides by a
+    # state and y = x/k only computes an output: both keep their divisions; a / -k
+    # becomes (-a) * (1/k)
+    x, dx, a, b, y, k = Var("x"), Var("x", 1), Var("a"), Var("b"), Var("y"), Var("k")
+    outputs = [(x, cont("x")), (dx, cont("x")), (a, cont("a")), (b, cont("b")),
+               (y, cont("y"))]
+    blocks = [explicit(a, a, div(x, k), div(x, k)),
+              explicit(b, b, div(a, x), div(a, x)),
+              explicit(dx, dx, div(sub(a, b), Neg(k)), div(sub(a, b), Neg(k))),
+              explicit(y, y, div(x, k), div(x, k))]
+    model = CausalModel("recip", [State("x", Num(2.0), True)], outputs, [param("k", 4.0)],
+                        blocks)
+    plan = casadi_backend.plan(model)
+    assert [(r.var, r.slot, r.array, r.source) for r in plan.reciprocals] == \
+        [(Var("1/k"), 5, "p", 0)]
+    index = casadi_backend._Index(model)
+    path, made = casadi_backend.hoist_reciprocals(model, index, list(enumerate(blocks, 1))[:3],
+                                                  set())
+    r = Var("1/k")
+    assert path[0][1].solution == mul(x, r) and path[1][1] is blocks[1]
+    assert path[2][1].solution == mul(Neg(sub(a, b)), r) and len(made) == 1
+    exe, files = build(model, tmp_path)
+    assert "v[to[r]] = 1.0 / p[from[r]];" in files["model.c"]
+    assert "#define N_WORK 6" in files["model.c"]
+    out = run(exe, "eval", "0", "3.0")
+    av = 3.0 / 4.0
+    bv = av / 3.0
+    assert out.values["v"][0] == pytest.approx([3.0, -(av - bv) / 4.0, av, bv, 0.75],
+                                               rel=1e-15)
+    assert out.values["dx"][0][0] == pytest.approx(-(av - bv) / 4.0, rel=1e-15)
+    assert out.values["Js"][0][0] == pytest.approx(-1.0 / 16.0, rel=1e-14)  # b = 1/k: -1/k^2

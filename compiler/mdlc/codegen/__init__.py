@@ -40,7 +40,10 @@ alone, so a Newton block that only computes outputs does not prevent it.
 On the derivative path a small explicit block with a single reader is
 inlined into that reader (casadi_backend.inline_single_use: an RC section's
 four loops become two) and computed again with the outputs; derivatives and
-what the event functions read keep their own slots.
+what the event functions read keep their own slots. Divisions on the derivative
+path by a parameter or a parameter-only variable (i/C, v/R) become
+multiplications by reciprocals that initialize computes once
+(casadi_backend.hoist_reciprocals); the output-only blocks keep theirs.
 
 Events (templates/c/events.c.j2, records from ctarget._events): the event
 memory (CausalModel.memory) follows the n_vars outputs in v (n_work);

@@ -92,7 +92,7 @@ from ..ir.causal import Block, CausalModel
 from ..ir.equations import Equation
 from ..ir.events import EventInfo, Sample
 from ..ir.expr import (BinOp, Call, Compare, Expr, If, Logic, Neg, Not, Num, Time, Var,
-                       children, depends_on_time, substitute, variables, walk)
+                       children, depends_on_time, rebuild, substitute, variables, walk)
 from ..ir.source import MdlcError
 from ..structure.tearing import Tearing, tear
 from . import reroll
@@ -205,6 +205,19 @@ class Plan:
     colors: list[list[int]] | None = None
     # the ODE blocks of parameters alone (parameter_only_blocks): run by initialize
     param_steps: list[Step] = field(default_factory=list)
+    # the reciprocals the derivative path multiplies by (hoist_reciprocals): made by
+    # initialize after the parameter-only blocks, in v slots after the hidden ones
+    reciprocals: list["Reciprocal"] = field(default_factory=list)
+
+
+@dataclass(frozen=True, slots=True)
+class Reciprocal:
+    """v[slot] = 1 / p[source] or 1 / v[source], set once at initialization."""
+
+    var: Var  # the value's name in the blocks that read it ("1/C[3].C")
+    slot: int
+    array: str  # 'p' (a parameter) | 'v' (a parameter-only block's unknown)
+    source: int
 
 
 # ---------------------------------------------------------------- Expr -> SX
@@ -1125,6 +1138,7 @@ def plan(model: CausalModel) -> Plan:
     index.known_slots += [index.slot(model.blocks[k].unknowns[0]) for k in sorted(constant)]
     needed = derivative_blocks(model, index, reads) - constant
     derivative_path, inlined = inline_single_use(model, index, sorted(needed), reads)
+    derivative_path, reciprocals = hoist_reciprocals(model, index, derivative_path, constant)
     planner = _Planner(model, index, "ode", strict=True, reads=reads)
     planner.run_rerolled(derivative_path)
     n_derivative_steps = len(planner.steps)
@@ -1136,10 +1150,95 @@ def plan(model: CausalModel) -> Plan:
         tangents, colors, note, pattern = _tangent_jacobian(model, index, derivative_steps,
                                                             reads)
         return Plan(bind, start, init_steps, ode_steps, None, note, computed, pattern,
-                    n_derivative_steps, tangents, colors, param_steps)
+                    n_derivative_steps, tangents, colors, param_steps, reciprocals)
     jacobian, note, pattern = _jacobian_kernel(model, index, derivative_steps)
     return Plan(bind, start, init_steps, ode_steps, jacobian, note, computed, pattern,
-                n_derivative_steps, param_steps=param_steps)
+                n_derivative_steps, param_steps=param_steps, reciprocals=reciprocals)
+
+
+def hoist_reciprocals(model: CausalModel, index: _Index, path: list[tuple[int, Block]],
+                      constant: set[int]) -> tuple[list[tuple[int, Block]], list[Reciprocal]]:
+    """The derivative path with its divisions by run-constant values made
+    multiplications. Causalization solves `a*x = b` with a parameter coefficient
+    as x = b/a (a capacitor's der(v) = i/C, a resistor's i = v/R, a mass's F/m),
+    and a division costs several multiplications' time: an RC ladder's
+    derivatives were bound by their two divisions per section. A division by a
+    parameter (not one of the initial problem's) or by the unknown of a
+    parameter-only block (`constant`, positions in model.blocks) becomes a
+    multiplication by its reciprocal, one v slot per denominator (after the
+    hidden slots, known to the ODE kernels and the Jacobian as constants), which
+    initialize fills after the parameter-only blocks. b * (1/a) differs from b/a
+    by at most an ulp. The output-only blocks, which run only at output times,
+    keep their divisions."""
+    initial = set(model.initial_parameters)  # (solved at initialization: outputs in v)
+    params = {name: k for name, k in index.param.items() if name not in initial}
+    constant_slots = {index.slot(model.blocks[k].unknowns[0]) for k in constant}
+    base = len(model.outputs) + len(model.memory) + len(model.hidden)
+    made: dict[tuple[str, int], Reciprocal] = {}
+
+    def source(d: Expr) -> tuple[str, int] | None:
+        if type(d) is Neg:  # a / -d (causalization leaves x = -b / -a)
+            d = d.operand  # type: ignore[union-attr]
+        if type(d) is not Var:
+            return None
+        if d.der == 0 and d.name in params:
+            return "p", params[d.name]
+        slot = index.var.get((d.name, d.der))
+        return ("v", slot) if slot in constant_slots else None
+
+    def hoisted(e: Expr) -> bool:
+        return type(e) is BinOp and e.op == "/" and source(e.right) is not None  # type: ignore
+
+    def reciprocal_of(d: Var) -> Var:
+        """(d a Var, the operand of a Neg taken by _with_reciprocals)"""
+        r = made.get((d.name, d.der))
+        if r is None:
+            array, k = source(d)  # type: ignore[misc]
+            var = Var(f"1/{_var_text(d)}")
+            r = made[(d.name, d.der)] = Reciprocal(var, base + len(made), array, k)
+            index.var[(var.name, 0)] = r.slot
+            index.known_slots.append(r.slot)
+        return r.var
+
+    out: list[tuple[int, Block]] = []
+    for number, block in path:
+        sol = block.solution
+        if sol is not None and any(map(hoisted, walk(sol))):
+            block = replace(block, solution=_with_reciprocals(sol, hoisted, reciprocal_of))
+        out.append((number, block))
+    return out, list(made.values())
+
+
+def _with_reciprocals(e: Expr, hoisted: Callable[[Expr], bool],
+                      reciprocal_of: Callable[[Var], Var]) -> Expr:
+    """e with every a / d for which hoisted holds made a * reciprocal_of(d) (and
+    a / -d made (-a) * reciprocal_of(d)); iterative (deep sums must not hit the
+    recursion limit)."""
+    stack: list[tuple[Expr, bool]] = [(e, False)]
+    done: list[Expr] = []
+    while stack:
+        node, visited = stack.pop()
+        if visited:
+            if hoisted(node):
+                left, d = done.pop(), node.right  # type: ignore[union-attr]
+                if type(d) is Neg:  # a / -d = (-a) * (1/d), and --a = a
+                    d = d.operand  # type: ignore[union-attr]
+                    left = left.operand if type(left) is Neg else Neg(left)  # type: ignore
+                done.append(BinOp("*", left, reciprocal_of(d)))  # type: ignore[arg-type]
+                continue
+            kids = children(node)
+            new = tuple(done[len(done) - len(kids):])
+            del done[len(done) - len(kids):]
+            done.append(node if all(a is b for a, b in zip(new, kids)) else rebuild(node, new))
+        elif hoisted(node):
+            stack.append((node, True))
+            stack.append((node.left, False))  # type: ignore[union-attr]
+        elif children(node):
+            stack.append((node, True))
+            stack.extend((k, False) for k in reversed(children(node)))
+        else:
+            done.append(node)
+    return done[0]
 
 
 def inline_single_use(model: CausalModel, index: _Index, positions: list[int],

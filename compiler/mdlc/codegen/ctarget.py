@@ -67,7 +67,8 @@ class _Names:
 
     def __init__(self, var_texts: list[str], fixed_vars: dict[int, str],
                  param_texts: list[str]):
-        self._var_texts = var_texts  # model names of the v slots 0 .. n_vars-1
+        # model names of the v slots 0 .. n_vars-1 (and of the reciprocals' slots)
+        self._var_texts = var_texts
         self._param_texts = param_texts
         self._var_ids = Identifiers("V_")
         self._param_ids = Identifiers("P_")
@@ -496,6 +497,24 @@ def _copy_lines(slots: list[int], table: str, into_v: bool) -> list[str]:
     return [f"memcpy(dx + {k}, v + {slot}, {n} * sizeof(double));" for k, slot, n in runs]
 
 
+def _reciprocal_lines(reciprocals: list[cb.Reciprocal]) -> list[str]:
+    """initialize's C that sets the reciprocals (casadi_backend.hoist_reciprocals),
+    after the parameter-only blocks: one table loop per source array."""
+    lines: list[str] = []
+    for array, what in (("p", "parameters"), ("v", "parameter-only variables")):
+        rows = [r for r in reciprocals if r.array == array]
+        if not rows:
+            continue
+        lines += ["{", f"    /* the reciprocals of the {what} the derivatives divide by */",
+                  f"    static const int to[{len(rows)}] = {{",
+                  *("        " + row for row in _number_rows([r.slot for r in rows])), "    };",
+                  f"    static const int from[{len(rows)}] = {{",
+                  *("        " + row for row in _number_rows([r.source for r in rows])), "    };",
+                  "    int r;", f"    for (r = 0; r < {len(rows)}; r++) {{",
+                  f"        v[to[r]] = 1.0 / {array}[from[r]];", "    }", "}"]
+    return lines
+
+
 def _number_rows(values: list, fmt=str, per_row: int = 16) -> list[str]:
     """Numbers as C initializer rows ("1, 2, 3,")."""
     return [", ".join(fmt(x) for x in values[k:k + per_row]) + ","
@@ -534,7 +553,11 @@ def context(model: CausalModel) -> dict[str, Any]:
     n_outputs = len(model.outputs)
     memory_ids = [memory_names.c_identifier(m.lstrip("$")) for m in model.memory]
     hidden_ids = [hidden_names.c_identifier(var_name(v)) for v, _ in model.hidden]
-    names = _Names([var_name(v) for v, _ in model.outputs],
+    # the reciprocals the derivatives multiply by follow the hidden slots; like the
+    # outputs, one gets an enumerator only where the code names it (not in loops)
+    n_fixed = len(model.memory) + len(model.hidden)
+    names = _Names([var_name(v) for v, _ in model.outputs] + [""] * n_fixed +
+                   [var_name(r.var) for r in the_plan.reciprocals],
                    dict(enumerate(memory_ids + hidden_ids, n_outputs)),
                    [fv.name for fv in model.parameters])
     index = {(v.name, v.der): k for k, (v, _) in enumerate(model.outputs)}
@@ -565,7 +588,7 @@ def context(model: CausalModel) -> dict[str, Any]:
                        c_names)
     param_calls = [line for call in _steps(the_plan.param_steps, len(model.blocks), False, names,
                                            kernels, loops, c_names)
-                   for line in call["lines"]]
+                   for line in call["lines"]] + _reciprocal_lines(the_plan.reciprocals)
     # one call per step: the derivative steps come first (casadi_backend.plan)
     n_der = the_plan.n_derivative_steps
     if n_der is None:
@@ -620,6 +643,8 @@ def context(model: CausalModel) -> dict[str, Any]:
         "hidden_enum": [{"ident": i, "index": n_slot, "name": var_name(v)}
                         for n_slot, (i, (v, _)) in enumerate(zip(hidden_ids, model.hidden),
                                                              n_outputs + len(model.memory))],
+        "work_end": n_outputs + n_fixed + len(the_plan.reciprocals)
+        if the_plan.reciprocals else None,
         "memory_enum": [{"ident": i, "index": n_outputs + k, "name": m}
                         for k, (i, m) in enumerate(zip(memory_ids, model.memory))],
         "events": events,
