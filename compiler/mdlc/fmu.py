@@ -45,8 +45,9 @@ each variable depends on the union of what the variables in its block's equation
 depend on (for ME/CS unknowns: the states; for initial unknowns: the free
 parameters and exact states), so they are a superset of the Jacobian's sparsity.
 
-Co-simulation integrates with the simulator's default method (dopri5, bdf once the
-model is stiff), so DoSteps on the simulator's output grid reproduce its CSV.
+Co-simulation integrates with the simulator's default method (auto: bdf from the first
+DoStep when the model is stiff over the run to the stop time, else dopri5 and bdf once the
+model turns out stiff), so DoSteps on the simulator's output grid reproduce its CSV.
 Directional derivatives come from the analytic state Jacobian (d der(x)/dx); they
 are declared only when the model has it and no outputs.
 
