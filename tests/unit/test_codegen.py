@@ -733,7 +733,7 @@ def test_state_copies_follow_the_runs_of_consecutive_slots():
         "memcpy(dx + 0, v + 5, 2 * sizeof(double));"]
     scattered = list(range(0, 4 * (MAX_COPY_RUNS + 1), 4))
     assert _copy_lines(scattered, "der_var_index", False) == [
-        "for (k = 0; k < N_STATES; k++) {", "    dx[k] = v[der_var_index[k]];", "}"]
+        "for (int k = 0; k < N_STATES; k++) {", "    dx[k] = v[der_var_index[k]];", "}"]
 
 
 @pytest.mark.parametrize("max_runs", [8, 1])

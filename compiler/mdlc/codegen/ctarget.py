@@ -491,7 +491,7 @@ def _copy_lines(slots: list[int], table: str, into_v: bool) -> list[str]:
     runs = _slot_runs(slots)
     if not slots or len(runs) > MAX_COPY_RUNS:
         body = f"v[{table}[k]] = x[k];" if into_v else f"dx[k] = v[{table}[k]];"
-        return ["for (k = 0; k < N_STATES; k++) {", f"    {body}", "}"]
+        return ["for (int k = 0; k < N_STATES; k++) {", f"    {body}", "}"]
     if into_v:
         return [f"memcpy(v + {slot}, x + {k}, {n} * sizeof(double));" for k, slot, n in runs]
     return [f"memcpy(dx + {k}, v + {slot}, {n} * sizeof(double));" for k, slot, n in runs]
