@@ -16,7 +16,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import compare, fmu, plot
+from . import __version__, compare, fmu, plot
 from .ir.source import MdlcError
 
 EMIT = ("flat", "equations", "causal", "c")
@@ -55,11 +55,24 @@ def run() -> None:
     os._exit(code)
 
 
+class _Parser(argparse.ArgumentParser):
+    """argparse with mdlc's exit codes: a bad flag is a user error (1), not
+    argparse's 2, which the README reserves for a simulation that failed."""
+
+    def error(self, message: str):
+        self.print_usage(sys.stderr)
+        self.exit(1, f"{self.prog}: error: {message}\n")
+
+
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="mdlc", description="Compile Modelica-style "
-                                     "component models (.mdl) into C simulators.")
+    parser = _Parser(prog="mdlc", description="Compile Modelica-style "
+                     "component models (.mdl) into C simulators.")
+    parser.add_argument("--version", action="version", version=f"mdlc {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
+
+    p = sub.add_parser("version", help="print the versions of mdlc, its runtime, gcc and Python")
+    p.set_defaults(func=_version)
 
     p = sub.add_parser("check", help="parse, elaborate and analyse a model; print statistics")
     _add_model_args(p)
@@ -102,6 +115,31 @@ def main(argv: list[str] | None = None) -> int:
         print(f"mdlc: internal error: {type(err).__name__}: {err} (set MDLC_DEBUG=1 for the "
               "traceback; please report this)", file=sys.stderr)
         return 3
+
+
+def _version(args) -> int:
+    import platform
+    import shutil
+
+    import hashlib
+
+    from .build import runtime_dir
+    from .library import stdlib_dir
+    rt = runtime_dir()
+    digest = hashlib.sha256()  # the runtime ships with mdlc: its sources identify it
+    for f in sorted(rt.glob("src/*.[ch]")) + sorted(rt.rglob("include/**/*.h")):
+        digest.update(f.name.encode() + b"\0" + f.read_bytes())
+    gcc = shutil.which("gcc")
+    gcc_line = "not found on PATH"
+    if gcc:
+        out = subprocess.run([gcc, "--version"], capture_output=True, text=True).stdout
+        gcc_line = out.splitlines()[0] if out else gcc
+    print(f"mdlc {__version__}")
+    print(f"runtime  {__version__}, sources {digest.hexdigest()[:12]} ({rt})")
+    print(f"stdlib   {stdlib_dir()}")
+    print(f"gcc      {gcc_line}")
+    print(f"python   {platform.python_version()} ({sys.executable})")
+    return 0
 
 
 def _print_error(err: MdlcError, library) -> None:
