@@ -264,10 +264,11 @@ class _Stage:
         r = self.vec(path, "r")
         r_shape = self.vec(path, "r_shape")
         ld = [a - b for a, b in zip(r, r_shape)]
-        length = math.sqrt(sum(x * x for x in ld))
-        if length < 1e-12:
+        norm = math.sqrt(sum(x * x for x in ld))
+        if norm < 1e-12:
             raise MdlcError(f"BodyBox '{path}': r - r_shape must not be zero", self.span(path))
-        e1 = [x / length for x in ld]
+        e1 = [x / norm for x in ld]  # the length direction; the length is a parameter (MSL)
+        length = self.par(path, "length")
         wd = self.vec(path, "widthDirection")
         dot = sum(a * b for a, b in zip(wd, e1))
         e2 = [a - dot * b for a, b in zip(wd, e1)]

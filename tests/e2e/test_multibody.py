@@ -186,3 +186,20 @@ def test_unsupported_loops_are_reported(model, words):
     for w in words:
         assert w in proc.stderr, proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_msl_defaults_of_bodybox_and_fixedrotation(simulate):
+    """MSL defaults: BodyBox width = height = length/20 (world.defaultWidthFraction),
+    FixedRotation n = {1, 0, 0}. The box (length 0.5 along x) spins at 1 rad/s about z
+    at its end, and a point mass of 1 kg sits 0.2 m along x of a frame turned by 90
+    degrees about FixedRotation's default axis: about x it stays on the box's line
+    (0.7 m from the axis; about z it would be at (0.5, 0.2)), so T = w^2/2 * (I_box +
+    1 kg * 0.7^2) with the box's inertia about its end, m ((L^2 + w^2)/12 + L^2/4),
+    m = 7700 L w^2."""
+    res = simulate(HERE / "SpinningBox.mdl")
+    L = 0.5
+    w = L / 20
+    m = 7700 * L * w * w
+    inertia = m * ((L * L + w * w) / 12 + L * L / 4) + 1 * 0.7 ** 2
+    T = _col(res, "world.kineticEnergy")
+    assert np.allclose(T, 0.5 * inertia, rtol=1e-9), (T[0], 0.5 * inertia)

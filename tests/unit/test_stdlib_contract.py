@@ -101,8 +101,8 @@ CONTRACT = {
     "Blocks.PI": ({"k": 1, "T": 1}, [], {"u": "input", "y": "output"}, [], {}),
     "Blocks.PID": ({"k": 1, "Ti": 1, "Td": 0.1, "Nd": 10}, [], {"u": "input", "y": "output"}, [],
                    {}),
-    "Blocks.TransferFunction": ({"b[1]": 1, "a[1]": 1, "a[2]": 1}, [],
-                                {"u": "input", "y": "output"}, ["x[1]"], {}),
+    "Blocks.TransferFunction": ({"b[1]": 1, "a[1]": 1}, [],  # MSL defaults: y = u
+                                {"u": "input", "y": "output"}, [], {}),
 }
 _LIB: list[Library] = []
 
