@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 MDLC   := $(VENV)/bin/mdlc
 OUT    ?= out
 
-.PHONY: setup run test test-python test-runtime bench bench-quick golden clean
+.PHONY: setup run test test-python test-runtime bench bench-quick golden docs clean
 
 setup: $(VENV)/.installed
 
@@ -41,6 +41,10 @@ bench-quick: setup
 
 golden: setup
 	$(PY) tests/golden/regenerate.py
+
+# docs/stdlib.md from the stdlib sources (a test checks that it is current)
+docs: setup
+	$(PY) -m mdlc.stdlib_reference docs/stdlib.md
 
 clean:
 	rm -rf build $(OUT) .pytest_cache
