@@ -93,3 +93,49 @@ def test_plot_signals_rejects_band_in_grid(tmp_path):
     with pytest.raises(ValueError):
         plot_signals(tmp_path / "x.png", [Curve("a", t, t)], layout="grid",
                      bands=[Band("tube", t, t, t)])
+
+
+def _write(path, t, signals):
+    write_csv(path, Result.from_arrays(t, signals))
+    return path
+
+
+def test_plot_overlays_files_with_a_legend_by_file(tmp_path, capsys):
+    t = np.linspace(0, 1, 50)
+    a = _write(tmp_path / "a.csv", t, {"x": t, "y": -t})
+    b = _write(tmp_path / "b.csv", t, {"x": 2 * t})  # b lacks y: drawn from a only
+    out = tmp_path / "both.svg"
+    code, stdout, err = cli([a, b, "x,y", "-o", out], capsys)
+    assert code == 0, err
+    assert stdout.strip() == f"plot: wrote {out} (2 signals from 2 files)"
+    svg = out.read_text()
+    assert svg.lstrip().startswith("<?xml") and "<svg" in svg
+    # matplotlib names each text element in a comment: the legend entries by file
+    assert "x (a.csv)" in svg and "x (b.csv)" in svg and "y (a.csv)" in svg
+    assert "y (b.csv)" not in svg
+
+
+def test_plot_patterns_and_formats(result_file, tmp_path, capsys):
+    out = tmp_path / "p.pdf"
+    code, stdout, err = cli([result_file, "s*.x", "-o", out], capsys)
+    assert code == 0, err
+    assert "(8 signals)" in stdout and out.read_bytes()[:5] == b"%PDF-"
+    code, _, err = cli([result_file, "q*", "-o", tmp_path / "q.png"], capsys)
+    assert code == 1 and "unknown signal" in err and "'q*'" in err
+    code, _, err = cli([result_file, "s0.x", "-o", tmp_path / "p.jpg"], capsys)
+    assert code == 1 and "unknown plot format" in err
+
+
+def test_plot_defaults_to_the_states(tmp_path, capsys):
+    t = np.linspace(0, 1, 20)
+    few = _write(tmp_path / "few.csv", t, {"x": t, "der(x)": 1 + 0 * t, "y": t * t})
+    code, stdout, err = cli([few, "-o", tmp_path / "few.svg"], capsys)
+    assert code == 0, err
+    assert "(1 signal)" in stdout
+    svg = (tmp_path / "few.svg").read_text()
+    assert "y" not in [line.strip().strip("<!-> ") for line in svg.splitlines()]
+    many = _write(tmp_path / "many.csv", t, {**{f"C[{k}].v": t for k in range(1, 14)},
+                                             **{f"der(C[{k}].v)": t for k in range(1, 14)}})
+    code, stdout, err = cli([many, "-o", tmp_path / "many.png"], capsys)
+    assert code == 1 and "13 states, too many for one figure" in err and "C[*].v" in err
+    assert not (tmp_path / "many.png").exists()
