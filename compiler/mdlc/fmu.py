@@ -1146,6 +1146,12 @@ def register(subparsers) -> argparse.ArgumentParser:
     return p
 
 
+def _nothing_to_record(causal) -> bool:
+    """Would the FMU, without internal variables, expose nothing that changes in time?"""
+    return not causal.states and not any(
+        fv.causality == "output" and _top_level(var.name) for var, fv in causal.outputs)
+
+
 def run(args) -> int:
     import time
     from .driver import compile_model, load
@@ -1153,6 +1159,10 @@ def run(args) -> int:
     c = load(args.file, args.include, args.model, timings)
     args._library = c.library
     compile_model(c)
+    if not args.internal_variables and _nothing_to_record(c.causal):
+        print(f"warning: '{c.model_name}' has no states and no top-level outputs: the FMU "
+              "exposes only its parameters, so an importer records nothing; export with "
+              "--internal-variables to expose its variables", file=sys.stderr)
     out = Path(args.output or (c.model_name.split(".")[-1] + ".fmu"))
     t0 = time.perf_counter()
     build_fmu(c, out, fmi=args.fmi, kinds=KINDS[args.kind], internal=args.internal_variables)

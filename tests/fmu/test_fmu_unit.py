@@ -98,3 +98,17 @@ def test_dependencies_follow_the_blocks():
     assert init["der(C.v)"] == ["C.C"]  # L.i starts at its (constant) start value
     assert "C.v" in init["der(L.i)"] and "R.R" in init["der(L.i)"] and "V" in init["der(L.i)"]
     assert init["source.V"] == ["V"]
+
+
+def test_export_warns_when_the_fmu_would_record_nothing(tmp_path):
+    """A model without states or top-level outputs (a resistor driven by a source)
+    exposes only parameters: the export says so and names --internal-variables."""
+    from conftest import EXAMPLES, mdlc
+    quiet = mdlc("fmu", EXAMPLES / "Electrical" / "RLC.mdl", "-o", tmp_path / "rlc.fmu")
+    assert quiet.returncode == 0 and "warning" not in quiet.stderr, quiet.stderr
+    warned = mdlc("fmu", EXAMPLES / "Electrical" / "Resistor.mdl", "-o", tmp_path / "r.fmu")
+    assert warned.returncode == 0, warned.stderr
+    assert "records nothing" in warned.stderr and "--internal-variables" in warned.stderr
+    full = mdlc("fmu", EXAMPLES / "Electrical" / "Resistor.mdl", "-o", tmp_path / "r2.fmu",
+                "--internal-variables")
+    assert full.returncode == 0 and "warning" not in full.stderr, full.stderr
