@@ -23,10 +23,12 @@ EMIT = ("flat", "equations", "causal", "c")
 
 
 def _add_model_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("file", help="the .mdl file")
+    p.add_argument("file", nargs="?", help="the model file (.mo or .mdl), or the model's "
+                   "qualified class name to find on the library roots")
     p.add_argument("--model", help="the model to use (default: the file's only model)")
     p.add_argument("-I", dest="include", action="append", default=[], metavar="DIR",
-                   help="add a library folder (searched after the stdlib)")
+                   help="add a library folder (searched after the stdlib, before "
+                        "MODELICAPATH's folders)")
     p.add_argument("--timings", action="store_true", help="print the time of each stage")
     p.add_argument("--redeclare", action="append", default=[], metavar="PATH=CLASS",
                    help="use CLASS for the replaceable component or class PATH "

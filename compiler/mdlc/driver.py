@@ -1,4 +1,4 @@
-"""The pipeline: .mdl text -> C sources, as one commented, timed step per stage.
+"""The pipeline: model text -> C sources, as one commented, timed step per stage.
 
 Every stage is a pure function from one IR to the next (see the modules);
 this file only calls them in order, times them and keeps their products.
@@ -29,7 +29,7 @@ from .ir.equations import Equations
 from .ir.flat import FlatModel
 from .ir.source import MdlcError
 from .ir.sysgraph import SystemGraph
-from .library import Library, mdl_files, stdlib_dir
+from .library import Library, read_source, stdlib_dir
 from .normaltree import normal_tree
 from .units import check_units
 from .structure.causalize import causalize
@@ -67,34 +67,81 @@ class _Timer:
         return _Scope()
 
 
-def load(path: str, include: list[str] | None = None, model: str | None = None,
+def load(path: str | None, include: list[str] | None = None, model: str | None = None,
          timings: list | None = None) -> Compilation:
-    """Parse the stdlib, the -I libraries and the model file; pick the model."""
+    """Set up the library roots (the stdlib, the -I folders, then MODELICAPATH's),
+    read the model file and pick the model. With `path` None, `model` is a
+    class found on the roots. Files of Modelica's layout are parsed later, when
+    elaboration first needs one of their classes (library.py)."""
     timings = [] if timings is None else timings
     timed = _Timer(timings)
-    library = Library()
+    library = Library(parse_file=_parse_library_file)
     with timed("parse"):
-        for directory in [stdlib_dir()] + [Path(p) for p in include or []]:
+        for directory in [Path(p) for p in include or []]:
             if not directory.is_dir():
                 raise MdlcError(f"library folder '{directory}' does not exist")
-            for f in mdl_files(directory):
-                _add_file(library, f, cached=True)
-        main = _add_file(library, Path(path))
+        for directory in [stdlib_dir(), *(Path(p) for p in include or []), *modelicapath()]:
+            library.add_root(directory)
+        if path is not None and model is None and _is_class_name(path) and not Path(path).exists():
+            path, model = None, path  # `mdlc check Modelica.Blocks.Examples.PID_Controller`
+        if path is None:
+            if not model:
+                raise MdlcError("no model given: name a model file or a class (--model)")
+            main = None
+            if library.find(model, library.root) is None:
+                raise MdlcError(f"class '{model}' was not found", None,
+                                notes=(*library._suggest(model), _roots_note(library)))
+        else:
+            main = _add_file(library, Path(path))
+            _check_uses(library, main)
     name = model or _default_model(main, path)
     return Compilation(library, name, main, timings=timings)
 
 
-def _add_file(library: Library, path: Path, cached: bool = False) -> ast.StoredDefinition:
-    try:
-        text = path.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise MdlcError(f"no such file: '{path}'") from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise MdlcError(f"cannot read '{path}': {err}") from None
+def modelicapath() -> list[Path]:
+    """The folders of the MODELICAPATH variable that exist (os.pathsep-separated)."""
+    value = os.environ.get("MODELICAPATH", "")
+    return [Path(p) for p in value.split(os.pathsep) if p and Path(p).is_dir()]
+
+
+def _is_class_name(text: str) -> bool:
+    parts = text.split(".")
+    return (parts[-1] not in ("mo", "mdl")
+            and all(p.isidentifier() and p.isascii() for p in parts))
+
+
+def _roots_note(library: Library) -> str:
+    return "library roots searched: " + ", ".join(f"'{r}'" for r in library.roots)
+
+
+def _check_uses(library: Library, sd: ast.StoredDefinition) -> None:
+    """`annotation(uses(Lib(version = ...)))`: each used library must be on a root."""
+    for cd in sd.classes:
+        mod = cd.annotation.modification if cd.annotation is not None else None
+        for arg in mod.arguments if mod is not None else ():
+            if arg.name != ("uses",) or arg.modification is None:
+                continue
+            for used in arg.modification.arguments:
+                lib = used.name[0]
+                if library.root.child(lib) is None:
+                    raise MdlcError(f"'{cd.name}' uses the library '{lib}', which is on no "
+                                    "library root", used.span,
+                                    notes=(_roots_note(library), "add its folder with -I DIR "
+                                           "or to MODELICAPATH"))
+
+
+def _add_file(library: Library, path: Path) -> ast.StoredDefinition:
+    """The model file: parsed, never cached (it is the file being edited)."""
+    text = read_source(path)
     library.files[str(path)] = text.splitlines()
-    sd = _parse_cached(text, str(path)) if cached else parse(text, str(path))
+    sd = parse(text, str(path))
     library.add(sd)
     return sd
+
+
+def _parse_library_file(path: Path) -> tuple[str, ast.StoredDefinition]:
+    text = read_source(path)
+    return text, _parse_cached(text, str(path))
 
 
 # ------------------------------------------------------------ the parse cache

@@ -1128,10 +1128,12 @@ def register(subparsers) -> argparse.ArgumentParser:
         description="Export a model as a Functional Mock-up Unit: modelDescription.xml, the "
         "shared library for this platform, the C sources to rebuild it and a documentation "
         "page.")
-    p.add_argument("file", help="the .mdl file")
+    p.add_argument("file", nargs="?", help="the model file (.mo or .mdl), or the model's "
+                   "qualified class name to find on the library roots")
     p.add_argument("--model", help="the model to use (default: the file's only model)")
     p.add_argument("-I", dest="include", action="append", default=[], metavar="DIR",
-                   help="add a library folder (searched after the stdlib)")
+                   help="add a library folder (searched after the stdlib, before "
+                        "MODELICAPATH's folders)")
     p.add_argument("-o", dest="output", metavar="NAME.fmu",
                    help="the FMU file (default: the model's name + .fmu)")
     p.add_argument("--fmi", type=int, choices=(2, 3), default=2,

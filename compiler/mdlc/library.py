@@ -1,15 +1,29 @@
-"""The class tree: every parsed file's classes, merged into one package tree,
-and class lookup in it (MLS §5.3: enclosing scopes, then imports, then the root).
+"""The class tree: every library's and the model file's classes, merged into
+one package tree, and class lookup in it (MLS §5.3: enclosing scopes, then
+imports, then the root).
 
-`load_library(paths)` parses every .mdl below the given directories; a file
-starting with `within A.B;` adds its classes to package A.B. This module is
-shared by elaborate (and by tools that list classes); it knows nothing of
-instances.
+Libraries lie in root folders (the stdlib, each -I folder, each MODELICAPATH
+folder). They are stored two ways:
+
+* mdlc's own layout: `.mdl` files, each holding any number of classes, placed
+  by `within A.B;` (package folders have a `package.mdl`). These are small and
+  parsed at once.
+* Modelica's layout (MLS §13.4): a package is one `X.mo` file or a folder `X/`
+  with `package.mo` (and `package.order`); in a package folder every other
+  `Y.mo` holds exactly the class `Y` and every subfolder with `package.mo` is a
+  subpackage. These are read lazily: the tree knows a folder's classes by name
+  from its listing and parses a file only when a lookup first needs what it
+  defines. `within` must then name the package the file lies in.
+
+This module is shared by elaborate (and by tools that list classes); it knows
+nothing of instances.
 """
 from __future__ import annotations
 
 import difflib
-from dataclasses import dataclass, field
+import os
+import re
+from collections.abc import Callable
 from pathlib import Path
 
 from .ir import ast
@@ -17,14 +31,36 @@ from .ir.source import MdlcError, Span
 
 BUILTIN_TYPES = ("Real", "Integer", "Boolean", "String")
 
+_IDENT = re.compile(r"[A-Za-z_][A-Za-z0-9_]*")
 
-@dataclass(eq=False)
+# reads and parses one library file: (its text, its syntax tree)
+FileParser = Callable[[Path], "tuple[str, ast.StoredDefinition]"]
+
+
 class ClassNode:
-    name: str  # simple name
-    qualified: str  # 'Electrical.Resistor'
-    parent: "ClassNode | None"
-    defs: list[ast.ClassDef] = field(default_factory=list)  # >1 only for packages split over files
-    children: dict[str, "ClassNode"] = field(default_factory=dict)
+    """One class of the tree. A node of Modelica's layout may not be read yet:
+    `file` is then the file that defines it (`X.mo`, or a folder's
+    `package.mo`) and `folder` the package folder whose entries are not listed
+    yet. `defs` and `children` read what they need; `child(name)` lists the
+    folder and reads the file only when the name is not among its entries."""
+
+    __slots__ = ("name", "qualified", "parent", "_defs", "_children", "file", "folder", "_library")
+
+    def __init__(self, name: str, qualified: str, parent: "ClassNode | None") -> None:
+        self.name = name  # simple name
+        self.qualified = qualified  # 'Electrical.Resistor'
+        self.parent = parent
+        self._defs: list[ast.ClassDef] = []  # >1 only for packages split over files
+        self._children: dict[str, ClassNode] = {}
+        self.file: Path | None = None
+        self.folder: Path | None = None
+        self._library: Library | None = None
+
+    @property
+    def defs(self) -> list[ast.ClassDef]:
+        if self.file is not None:
+            self._library._read(self)
+        return self._defs
 
     @property
     def ast(self) -> ast.ClassDef:
@@ -34,40 +70,158 @@ class ClassNode:
     def imports(self) -> list[ast.Import]:
         return [imp for d in self.defs for imp in d.imports]
 
+    @property
+    def children(self) -> dict[str, "ClassNode"]:
+        """Every nested class (reads this class's file and lists its folder)."""
+        if self.folder is not None:
+            self._library._list(self)
+        if self.file is not None:
+            self._library._read(self)
+        return self._children
+
+    def child(self, name: str) -> "ClassNode | None":
+        if self.folder is not None:
+            self._library._list(self)
+        node = self._children.get(name)
+        if node is None and self.file is not None:
+            self._library._read(self)
+            node = self._children.get(name)
+        return node
+
     def __repr__(self) -> str:
         return f"ClassNode({self.qualified})"
 
 
 class Library:
-    def __init__(self) -> None:
+    def __init__(self, parse_file: FileParser | None = None) -> None:
         self.root = ClassNode("", "", None)
+        self.roots: list[Path] = []  # the library folders, in search order
         self.files: dict[str, list[str]] = {}  # path -> lines, for caret diagnostics
+        self._parse_file = parse_file or _parse_plain
         self._found: dict[tuple[int, str], ClassNode | None] = {}  # lookup cache
 
     # ------------------------------------------------------------ building
 
+    def add_root(self, folder: Path) -> None:
+        """A library folder: its .mdl files are parsed now; its `X.mo` files and
+        `X/package.mo` folders become top-level classes read when needed. A
+        class an earlier root already has is not replaced (the first root wins)."""
+        self.roots.append(folder)
+        for path in _mdl_files_outside_packages(folder):
+            self._add_parsed(path)
+        for name, file, sub in _entries(folder, top_level=True):
+            if name not in self.root._children:
+                self.root._children[name] = self._stub(self.root, name, file, sub)
+
+    def _add_parsed(self, path: Path) -> ast.StoredDefinition:
+        text, sd = self._parse_file(path)
+        self.files[sd.path] = text.splitlines()
+        self.add(sd)
+        return sd
+
     def add(self, sd: ast.StoredDefinition, text: str | None = None) -> None:
+        """Add a parsed file's classes to the package its `within` names. A class
+        whose file lies in a library's package tree is that library's class."""
         if text is not None:
             self.files[sd.path] = text.splitlines()
+        expected = self._within_of_location(Path(sd.path))
+        if expected is not None and tuple(sd.within or ()) != expected:
+            raise self._within_error(sd, expected)
         parent = self.root
         for part in sd.within or ():
-            parent = parent.children.setdefault(
-                part, ClassNode(part, _join(parent.qualified, part), parent))
+            node = parent.child(part)
+            if node is None:
+                node = parent._children[part] = ClassNode(part, _join(parent.qualified, part), parent)
+            parent = node
         for cd in sd.classes:
-            self._add_class(parent, cd)
+            if parent.folder is not None:
+                self._list(parent)
+            stub = parent._children.get(cd.name)
+            if stub is not None and stub.file is not None and _same_file(stub.file, sd.path):
+                stub.file = None  # the file on the command line is the library's file
+                self._fill(stub, cd)
+            else:
+                self._add_class(parent, cd)
 
     def _add_class(self, parent: ClassNode, cd: ast.ClassDef) -> None:
         self._found.clear()
-        node = parent.children.get(cd.name)
+        if parent.folder is not None:
+            self._list(parent)
+        node = parent._children.get(cd.name)
         if node is None:
             node = ClassNode(cd.name, _join(parent.qualified, cd.name), parent)
-            parent.children[cd.name] = node
-        elif node.defs and not (cd.kind == "package" and node.ast.kind == "package"):
+            parent._children[cd.name] = node
+        elif node.file is not None:
             raise MdlcError(f"class '{node.qualified}' is defined twice", cd.span,
-                            notes=(f"first definition at {node.ast.span}",))
-        node.defs.append(cd)
+                            notes=(f"it is also stored in '{node.file}'",))
+        elif node._defs and not (cd.kind == "package" and node._defs[0].kind == "package"):
+            raise MdlcError(f"class '{node.qualified}' is defined twice", cd.span,
+                            notes=(f"first definition at {node._defs[0].span}",))
+        self._fill(node, cd)
+
+    def _fill(self, node: ClassNode, cd: ast.ClassDef) -> None:
+        self._found.clear()
+        node._defs.append(cd)
         for sub in cd.classes:
             self._add_class(node, sub)
+
+    # ------------------------------------------------------------ Modelica's layout, lazily
+
+    def _stub(self, parent: ClassNode, name: str, file: Path, folder: Path | None) -> ClassNode:
+        node = ClassNode(name, _join(parent.qualified, name), parent)
+        node.file, node.folder, node._library = file, folder, self
+        return node
+
+    def _list(self, node: ClassNode) -> None:
+        """Create the not-yet-read classes of a package folder from its entries."""
+        folder, node.folder = node.folder, None
+        for name, file, sub in _entries(folder, top_level=False):
+            if name in node._children:  # X.mo next to X/
+                raise MdlcError(f"class '{_join(node.qualified, name)}' is stored twice: "
+                                f"'{node._children[name].file}' and '{file}'")
+            node._children[name] = self._stub(node, name, file, sub)
+
+    def _read(self, node: ClassNode) -> None:
+        """Parse the file that defines `node` and check it holds just that class."""
+        if node.folder is not None:
+            self._list(node)  # its file's nested classes must not clash with the entries
+        path = node.file
+        text, sd = self._parse_file(path)
+        self.files[sd.path] = text.splitlines()
+        expected = tuple(node.parent.qualified.split(".")) if node.parent.qualified else ()
+        if tuple(sd.within or ()) != expected:
+            raise self._within_error(sd, expected)
+        if len(sd.classes) != 1 or sd.classes[0].name != node.name:
+            names = ", ".join(f"'{c.name}'" for c in sd.classes) or "no class"
+            where = sd.classes[0].span if sd.classes else sd.span
+            raise MdlcError(f"'{path}' must hold exactly the class '{node.name}' (it holds "
+                            f"{names})", where)
+        node.file = None
+        self._fill(node, sd.classes[0])
+
+    def _within_of_location(self, path: Path) -> tuple[str, ...] | None:
+        """The `within` a file must have where it lies: inside package folders
+        (each with package.mo) up to a library root; None elsewhere."""
+        try:
+            folder = path.resolve().parent
+        except OSError:
+            return None
+        names: list[str] = []
+        if path.name == "package.mo":  # it defines its folder, which lies in the parent
+            folder = folder.parent
+        roots = {r.resolve() for r in self.roots}
+        while folder not in roots:
+            if not (folder / "package.mo").is_file() or folder.parent == folder:
+                return None
+            names.append(_class_name(folder.name) or "")
+            folder = folder.parent
+        return tuple(reversed(names))
+
+    def _within_error(self, sd: ast.StoredDefinition, expected: tuple[str, ...]) -> MdlcError:
+        said = f"within {'.'.join(sd.within)};" if sd.within else "no 'within'"
+        should = f"within {'.'.join(expected)};" if expected else "no 'within' (or 'within;')"
+        return MdlcError(f"'{sd.path}' has {said} but lies where it must have {should}",
+                         _within_span(sd, self.files.get(sd.path, [])))
 
     # ------------------------------------------------------------ lookup
 
@@ -75,13 +229,14 @@ class Library:
         """Resolve a dotted class name as written inside `scope`."""
         node = self.find(name, scope)
         if node is None:
-            raise MdlcError(f"unknown class '{name}'", span, notes=self._suggest(name, scope))
+            raise MdlcError(f"unknown class '{name}'", span, notes=self._suggest(name))
         return node
 
     def find(self, name: str, scope: ClassNode) -> ClassNode | None:
         key = (id(scope), name)
         if key not in self._found:
-            self._found[key] = self._find(name, scope)
+            found = self._find(name, scope)
+            self._found[key] = found  # after _find: reading files clears the cache
         return self._found[key]
 
     def _find(self, name: str, scope: ClassNode) -> ClassNode | None:
@@ -90,14 +245,15 @@ class Library:
         for part in rest:
             if node is None:
                 return None
-            node = node.children.get(part)
+            node = node.child(part)
         return node
 
     def _find_first(self, ident: str, scope: ClassNode) -> ClassNode | None:
         s: ClassNode | None = scope
         while s is not None:
-            if ident in s.children:
-                return s.children[ident]
+            hit = s.child(ident)
+            if hit is not None:
+                return hit
             if s.name == ident and s.parent is not None:
                 return s
             for imp in s.imports:
@@ -112,23 +268,25 @@ class Library:
         if target is None:
             raise MdlcError(f"import of unknown class '{'.'.join(imp.path)}'", imp.span)
         if imp.wildcard:
-            return target.children.get(ident)
+            return target.child(ident)
         local = imp.alias or imp.path[-1]
         return target if local == ident else None
 
-    def _suggest(self, name: str, scope: ClassNode) -> tuple[str, ...]:
+    def _suggest(self, name: str) -> tuple[str, ...]:
+        """Close names among the classes known so far (reads no file)."""
         last = name.split(".")[-1]
         candidates: dict[str, str] = {}
         stack = [self.root]
         while stack:
             node = stack.pop()
-            for child in node.children.values():
+            for child in node._children.values():
                 candidates.setdefault(child.name, child.qualified)
                 stack.append(child)
         close = difflib.get_close_matches(last, list(candidates), n=3, cutoff=0.7)
         return tuple(f"did you mean '{candidates[c]}'?" for c in close)
 
     def all_classes(self) -> list[ClassNode]:
+        """Every class of every root (reads every library file)."""
         out, stack = [], [self.root]
         while stack:
             node = stack.pop()
@@ -139,6 +297,100 @@ class Library:
 
 def _join(prefix: str, name: str) -> str:
     return f"{prefix}.{name}" if prefix else name
+
+
+def _same_file(a: Path, b: str) -> bool:
+    try:
+        return os.path.samefile(a, b)
+    except OSError:
+        return False
+
+
+def _class_name(entry: str) -> str | None:
+    """The class an entry of a library folder stores: 'Modelica 4.0.0' (MLS
+    §13.4.3, a version in the name) stores Modelica."""
+    name = entry.split(" ", 1)[0]
+    return name if _IDENT.fullmatch(name) else None
+
+
+def _entries(folder: Path, top_level: bool) -> list[tuple[str, Path, Path | None]]:
+    """The classes stored in a folder of Modelica's layout: (name, defining
+    file, package folder or None), in package.order's order, then by name."""
+    found: dict[str, tuple[Path, Path | None]] = {}
+    try:
+        names = sorted(os.listdir(folder))
+    except OSError as err:
+        raise MdlcError(f"cannot list library folder '{folder}': {err.strerror}") from None
+    for entry in names:
+        path = folder / entry
+        if entry.endswith(".mo") and entry != "package.mo":
+            name, file, sub = _class_name(entry[:-3]), path, None
+        elif (path / "package.mo").is_file():
+            name, file, sub = _class_name(entry), path / "package.mo", path
+        else:
+            continue
+        if name is None or (top_level and name in found):
+            continue  # at the top, the unversioned or first version wins
+        if name in found:
+            raise MdlcError(f"class '{name}' is stored twice in '{folder}': "
+                            f"'{found[name][0]}' and '{file}'")
+        found[name] = (file, sub)
+    order = _package_order(folder)
+    ranked = sorted(found, key=lambda n: (order.get(n, len(order)), n))
+    return [(n, *found[n]) for n in ranked]
+
+
+def _package_order(folder: Path) -> dict[str, int]:
+    try:
+        text = (folder / "package.order").read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError):
+        return {}
+    return {line.strip(): i for i, line in enumerate(text.splitlines()) if line.strip()}
+
+
+def _mdl_files_outside_packages(folder: Path) -> list[Path]:
+    """mdlc's own layout: every .mdl below a root, except inside folders of
+    Modelica's layout (those are read lazily, and only their .mo files)."""
+    out = []
+    for here, dirs, files in os.walk(folder):
+        dirs[:] = sorted(d for d in dirs if not os.path.isfile(os.path.join(here, d, "package.mo")))
+        out += [Path(here) / f for f in sorted(files) if f.endswith(".mdl")]
+    return out
+
+
+def _within_span(sd: ast.StoredDefinition, lines: list[str]) -> Span:
+    for number, line in enumerate(lines, 1):
+        stripped = line.lstrip()
+        if stripped.startswith("within"):
+            col = len(line) - len(stripped) + 1
+            return Span(sd.path, number, col, number, col + len(stripped.rstrip()))
+    return sd.classes[0].span if sd.classes else Span(sd.path, 1, 1)
+
+
+def read_source(path: Path) -> str:
+    """A file's text; a missing, unreadable or non-UTF-8 file is a user error
+    (the last with the line and column of the first bad byte)."""
+    try:
+        data = path.read_bytes()
+    except FileNotFoundError:
+        raise MdlcError(f"no such file: '{path}'") from None
+    except OSError as err:
+        raise MdlcError(f"cannot read '{path}': {err.strerror}") from None
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as err:
+        before = data[:err.start]
+        line_start = before.rfind(b"\n") + 1
+        col = len(before[line_start:].decode("utf-8", errors="replace")) + 1
+        line = before.count(b"\n") + 1
+        raise MdlcError(f"'{path}' is not UTF-8 text: byte 0x{data[err.start]:02x} cannot be "
+                        "decoded", Span(str(path), line, col, line, col + 1)) from None
+
+
+def _parse_plain(path: Path) -> tuple[str, ast.StoredDefinition]:
+    from .syntax import parse
+    text = read_source(path)
+    return text, parse(text, str(path))
 
 
 def stdlib_dir() -> Path:
