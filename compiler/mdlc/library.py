@@ -183,6 +183,8 @@ class Library:
 
     def _read(self, node: ClassNode) -> None:
         """Parse the file that defines `node` and check it holds just that class."""
+        if node.parent.file is not None:  # the enclosing package first: it may clash
+            self._read(node.parent)
         if node.folder is not None:
             self._list(node)  # its file's nested classes must not clash with the entries
         path = node.file
