@@ -82,6 +82,7 @@ def load(path: str | None, include: list[str] | None = None, model: str | None =
                 raise MdlcError(f"library folder '{directory}' does not exist")
         for directory in [stdlib_dir(), *(Path(p) for p in include or []), *modelicapath()]:
             library.add_root(directory)
+        named = path
         if path is not None and model is None and _is_class_name(path) and not Path(path).exists():
             path, model = None, path  # `mdlc check Modelica.Blocks.Examples.PID_Controller`
         if path is None:
@@ -89,8 +90,9 @@ def load(path: str | None, include: list[str] | None = None, model: str | None =
                 raise MdlcError("no model given: name a model file or a class (--model)")
             main = None
             if library.find(model, library.root) is None:
+                no_file = (f"there is no file '{named}' either",) if named else ()
                 raise MdlcError(f"class '{model}' was not found", None,
-                                notes=(*library._suggest(model), _roots_note(library)))
+                                notes=(*library._suggest(model), _roots_note(library), *no_file))
         else:
             main = _add_file(library, Path(path))
             _check_uses(library, main)

@@ -96,6 +96,7 @@ class Library:
     def __init__(self, parse_file: FileParser | None = None) -> None:
         self.root = ClassNode("", "", None)
         self.roots: list[Path] = []  # the library folders, in search order
+        self._resolved_roots: set[Path] = set()
         self.files: dict[str, list[str]] = {}  # path -> lines, for caret diagnostics
         self._parse_file = parse_file or _parse_plain
         self._found: dict[tuple[int, str], ClassNode | None] = {}  # lookup cache
@@ -106,7 +107,11 @@ class Library:
         """A library folder: its .mdl files are parsed now; its `X.mo` files and
         `X/package.mo` folders become top-level classes read when needed. A
         class an earlier root already has is not replaced (the first root wins)."""
+        if (folder / "package.mo").is_file():
+            raise MdlcError(f"library folder '{folder}' is itself a package (it has package.mo): "
+                            f"give the folder that holds it, '{folder.resolve().parent}'")
         self.roots.append(folder)
+        self._resolved_roots.add(folder.resolve())
         for path in _mdl_files_outside_packages(folder):
             self._add_parsed(path)
         for name, file, sub in _entries(folder, top_level=True):
@@ -203,17 +208,23 @@ class Library:
 
     def _within_of_location(self, path: Path) -> tuple[str, ...] | None:
         """The `within` a file must have where it lies: inside package folders
-        (each with package.mo) up to a library root; None elsewhere."""
+        (each with package.mo, or package.mdl for .mdl files) up to a library
+        root. None where the place says nothing: outside the roots, or a .mdl
+        file outside a package.mdl folder (mdlc's layout lets `within` place it)."""
+        marker = {".mo": "package.mo", ".mdl": "package.mdl"}.get(path.suffix)
+        if marker is None or not self._resolved_roots:
+            return None
         try:
             folder = path.resolve().parent
         except OSError:
             return None
-        names: list[str] = []
-        if path.name == "package.mo":  # it defines its folder, which lies in the parent
+        if path.name == marker:  # it defines its folder, which lies in the parent
             folder = folder.parent
-        roots = {r.resolve() for r in self.roots}
-        while folder not in roots:
-            if not (folder / "package.mo").is_file() or folder.parent == folder:
+        elif marker == "package.mdl" and not (folder / marker).is_file():
+            return None
+        names: list[str] = []
+        while folder not in self._resolved_roots:
+            if not (folder / marker).is_file() or folder.parent == folder:
                 return None
             names.append(_class_name(folder.name) or "")
             folder = folder.parent

@@ -226,3 +226,21 @@ def test_the_cli_takes_a_class_name_for_the_file(lib, capsys):
     assert "no such file" in capsys.readouterr().err
     assert cli.main(["check", "-I", str(lib), "Lib.Broken"]) == 1
     assert "Broken.mo:4:1: error:" in capsys.readouterr().err
+
+
+def test_a_package_folder_given_as_root_is_an_error_that_names_the_right_folder(lib):
+    with pytest.raises(MdlcError, match=f"give the folder that holds it, '{lib.resolve()}'"):
+        driver.load(None, [str(lib / "Lib")], "Decay")
+
+
+def test_mdl_files_in_a_package_mdl_folder_must_say_within_that_package(tmp_path):
+    libs = write(tmp_path / "libs", {
+        "Pkg/package.mdl": "package Pkg\nend Pkg;\n",
+        "Pkg/Parts.mdl": "within Pkg;\nmodel A\nend A;\n",
+        "Free/Placed.mdl": "within Pkg;\nmodel B\nend B;\n"})  # mdlc's free layout: within places it
+    c = driver.load(None, [str(libs)], "Pkg.B")
+    assert c.library.find("Pkg.A", c.library.root) is not None
+    (libs / "Pkg" / "Parts.mdl").write_text("within Other;\nmodel A\nend A;\n")
+    with pytest.raises(MdlcError, match="must have within Pkg;") as err:
+        driver.load(None, [str(libs)], "Pkg.B")
+    assert (err.value.diagnostics[0].span.line, err.value.diagnostics[0].span.col) == (1, 1)
