@@ -16,7 +16,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import __version__, codegen
+from . import __version__
 from .build import cache_dir
 from .elaborate import elaborate
 from .functions import attach_functions, functions as inline_functions
@@ -294,5 +294,6 @@ def _compile(c: Compilation, until: str) -> Compilation:
         return c
     # 5. C sources
     with timed("codegen"):
+        from . import codegen  # here: `check` stops before and need not import casadi
         c.sources = codegen.generate(c.causal)
     return c
