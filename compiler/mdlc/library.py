@@ -107,6 +107,8 @@ class Library:
         """A library folder: its .mdl files are parsed now; its `X.mo` files and
         `X/package.mo` folders become top-level classes read when needed. A
         class an earlier root already has is not replaced (the first root wins)."""
+        if folder.resolve() in self._resolved_roots:  # e.g. both -I and MODELICAPATH
+            return
         if (folder / "package.mo").is_file():
             raise MdlcError(f"library folder '{folder}' is itself a package (it has package.mo): "
                             f"give the folder that holds it, '{folder.resolve().parent}'")
@@ -118,11 +120,10 @@ class Library:
             if name not in self.root._children:
                 self.root._children[name] = self._stub(self.root, name, file, sub)
 
-    def _add_parsed(self, path: Path) -> ast.StoredDefinition:
+    def _add_parsed(self, path: Path) -> None:
         text, sd = self._parse_file(path)
         self.files[sd.path] = text.splitlines()
         self.add(sd)
-        return sd
 
     def add(self, sd: ast.StoredDefinition, text: str | None = None) -> None:
         """Add a parsed file's classes to the package its `within` names. A class

@@ -141,7 +141,7 @@ def test_modelicapath_folders_are_roots_after_the_include_folders(lib, tmp_path,
     assert c.library.find("Extra.Length", c.library.root) is not None
     c = driver.load(None, [str(lib)], "Lib.Decay")  # -I comes first
     assert flat_value(c, "k") == 2.0
-    assert c.library.roots[-2:] == [other, lib]
+    assert c.library.roots[1:] == [lib, other]  # the missing folder skipped, lib once
 
 
 def test_a_versioned_folder_name_stores_the_unversioned_class(tmp_path):
@@ -244,3 +244,10 @@ def test_mdl_files_in_a_package_mdl_folder_must_say_within_that_package(tmp_path
     with pytest.raises(MdlcError, match="must have within Pkg;") as err:
         driver.load(None, [str(libs)], "Pkg.B")
     assert (err.value.diagnostics[0].span.line, err.value.diagnostics[0].span.col) == (1, 1)
+
+
+def test_a_root_given_twice_is_searched_once(lib, monkeypatch):
+    from mdlc.library import stdlib_dir
+    monkeypatch.setenv("MODELICAPATH", str(lib))
+    c = driver.load(None, [str(stdlib_dir()), str(lib)], "Electrical.Resistor")  # not "defined twice"
+    assert c.library.roots == [stdlib_dir(), lib]
