@@ -182,9 +182,6 @@ class Library:
         """Create the not-yet-read classes of a package folder from its entries."""
         folder, node.folder = node.folder, None
         for name, file, sub in _entries(folder, top_level=False):
-            if name in node._children:  # X.mo next to X/
-                raise MdlcError(f"class '{_join(node.qualified, name)}' is stored twice: "
-                                f"'{node._children[name].file}' and '{file}'")
             node._children[name] = self._stub(node, name, file, sub)
 
     def _read(self, node: ClassNode) -> None:
@@ -287,17 +284,24 @@ class Library:
         return target if local == ident else None
 
     def _suggest(self, name: str) -> tuple[str, ...]:
-        """Close names among the classes known so far (reads no file)."""
-        last = name.split(".")[-1]
-        candidates: dict[str, str] = {}
+        """Close names among the classes known so far (reads no file); of
+        several classes with a close name, the one nearest the name's package."""
+        *package, last = name.split(".")
+        known: dict[str, list[str]] = {}  # simple name -> qualified names
         stack = [self.root]
         while stack:
             node = stack.pop()
             for child in node._children.values():
-                candidates.setdefault(child.name, child.qualified)
+                known.setdefault(child.name, []).append(child.qualified)
                 stack.append(child)
-        close = difflib.get_close_matches(last, list(candidates), n=3, cutoff=0.7)
-        return tuple(f"did you mean '{candidates[c]}'?" for c in close)
+
+        def nearness(qualified: str) -> tuple[int, int]:  # packages in common, then depth
+            parts, n = qualified.split(".")[:-1], 0
+            while n < min(len(parts), len(package)) and parts[n] == package[n]:
+                n += 1
+            return n, -len(parts)
+        close = difflib.get_close_matches(last, list(known), n=3, cutoff=0.7)
+        return tuple(f"did you mean '{max(known[c], key=nearness)}'?" for c in close)
 
     def all_classes(self) -> list[ClassNode]:
         """Every class of every root (reads every library file)."""

@@ -251,3 +251,11 @@ def test_a_root_given_twice_is_searched_once(lib, monkeypatch):
     monkeypatch.setenv("MODELICAPATH", str(lib))
     c = driver.load(None, [str(stdlib_dir()), str(lib)], "Electrical.Resistor")  # not "defined twice"
     assert c.library.roots == [stdlib_dir(), lib]
+
+
+def test_of_several_close_names_the_one_in_the_named_package_is_suggested(lib):
+    write(lib, {"Lib/Sub/Decay.mo": "within Lib.Sub;\nmodel Decay\nend Decay;\n"})
+    for wrong, meant in (("Lib.Sub.Decy", "Lib.Sub.Decay"), ("Lib.Decy", "Lib.Decay")):
+        with pytest.raises(MdlcError) as err:
+            driver.load(None, [str(lib)], wrong)
+        assert f"did you mean '{meant}'?" in err.value.diagnostics[0].notes
