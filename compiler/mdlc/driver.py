@@ -29,7 +29,7 @@ from .ir.equations import Equations
 from .ir.flat import FlatModel
 from .ir.source import MdlcError
 from .ir.sysgraph import SystemGraph
-from .library import Library, read_source, stdlib_dir
+from .library import Library, package_place, read_source, stdlib_dir
 from .normaltree import normal_tree
 from .units import check_units
 from .structure.causalize import causalize
@@ -133,10 +133,16 @@ def _check_uses(library: Library, sd: ast.StoredDefinition) -> None:
 
 
 def _add_file(library: Library, path: Path) -> ast.StoredDefinition:
-    """The model file: parsed, never cached (it is the file being edited)."""
+    """The model file: parsed, never cached (it is the file being edited). A
+    .mo file that lies in a library's package folders, as its `within` says,
+    brings that library along when no root has it (`mdlc check Lib/Sub/M.mo`)."""
     text = read_source(path)
     library.files[str(path)] = text.splitlines()
     sd = parse(text, str(path))
+    place = package_place(path) if path.suffix == ".mo" else None
+    if place is not None and place[1] and place[1] == tuple(sd.within or ()) \
+            and library.root.child(place[1][0]) is None:
+        library.add_root(place[0])
     library.add(sd)
     return sd
 

@@ -206,27 +206,13 @@ class Library:
 
     def _within_of_location(self, path: Path) -> tuple[str, ...] | None:
         """The `within` a file must have where it lies: inside package folders
-        (each with package.mo, or package.mdl for .mdl files) up to a library
-        root. None where the place says nothing: outside the roots, or a .mdl
-        file outside a package.mdl folder (mdlc's layout lets `within` place it)."""
-        marker = {".mo": "package.mo", ".mdl": "package.mdl"}.get(path.suffix)
-        if marker is None or not self._resolved_roots:
+        up to a library root. None where the place says nothing: outside the
+        roots, or a .mdl file outside a package.mdl folder (mdlc's layout lets
+        `within` place it)."""
+        place = package_place(path) if self._resolved_roots else None
+        if place is None or place[0] not in self._resolved_roots:
             return None
-        try:
-            folder = path.resolve().parent
-        except OSError:
-            return None
-        if path.name == marker:  # it defines its folder, which lies in the parent
-            folder = folder.parent
-        elif marker == "package.mdl" and not (folder / marker).is_file():
-            return None
-        names: list[str] = []
-        while folder not in self._resolved_roots:
-            if not (folder / marker).is_file() or folder.parent == folder:
-                return None
-            names.append(_class_name(folder.name) or "")
-            folder = folder.parent
-        return tuple(reversed(names))
+        return place[1]
 
     def _within_error(self, sd: ast.StoredDefinition, expected: tuple[str, ...]) -> MdlcError:
         said = f"within {'.'.join(sd.within)};" if sd.within else "no 'within'"
@@ -374,6 +360,29 @@ def _mdl_files_outside_packages(folder: Path) -> list[Path]:
         dirs[:] = sorted(d for d in dirs if not os.path.isfile(os.path.join(here, d, "package.mo")))
         out += [Path(here) / f for f in sorted(files) if f.endswith(".mdl")]
     return out
+
+
+def package_place(path: Path) -> tuple[Path, tuple[str, ...]] | None:
+    """Where a file lies in a tree of package folders (each with package.mo,
+    or package.mdl for .mdl files): the folder that holds the tree's top
+    package, and the packages from the top down to the file's. None for a .mdl
+    file outside a package.mdl folder."""
+    marker = {".mo": "package.mo", ".mdl": "package.mdl"}.get(path.suffix)
+    if marker is None:
+        return None
+    try:
+        folder = path.resolve().parent
+    except OSError:
+        return None
+    if path.name == marker:  # it defines its folder, which lies in the parent
+        folder = folder.parent
+    elif marker == "package.mdl" and not (folder / marker).is_file():
+        return None
+    names: list[str] = []
+    while (folder / marker).is_file() and folder.parent != folder:
+        names.append(_class_name(folder.name) or "")
+        folder = folder.parent
+    return folder, tuple(reversed(names))
 
 
 def _within_span(sd: ast.StoredDefinition, lines: list[str]) -> Span:

@@ -259,3 +259,10 @@ def test_of_several_close_names_the_one_in_the_named_package_is_suggested(lib):
         with pytest.raises(MdlcError) as err:
             driver.load(None, [str(lib)], wrong)
         assert f"did you mean '{meant}'?" in err.value.diagnostics[0].notes
+
+
+def test_a_model_file_in_a_library_tree_brings_its_library_without_include(lib):
+    c = driver.load(str(lib / "Lib" / "Decay.mo"), [], None)
+    assert c.model_name == "Lib.Decay"
+    assert flat_value(c, "k") == 2.0  # Sub.rate: Lib's folder became a root
+    assert c.library.roots[-1] == lib.resolve()
