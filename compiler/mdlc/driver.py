@@ -92,7 +92,7 @@ def load(path: str | None, include: list[str] | None = None, model: str | None =
             if library.find(model, library.root) is None:
                 no_file = (f"there is no file '{named}' either",) if named else ()
                 raise MdlcError(f"class '{model}' was not found", None,
-                                notes=(*library._suggest(model), _roots_note(library), *no_file))
+                                notes=(*library.suggest(model), _roots_note(library), *no_file))
         else:
             main = _add_file(library, Path(path))
             _check_uses(library, main)
@@ -153,7 +153,7 @@ def _parse_library_file(path: Path) -> tuple[str, ast.StoredDefinition]:
 
 
 # ------------------------------------------------------------ the parse cache
-# Library files (the stdlib, -I folders) rarely change, and parsing all of them
+# Library files (the stdlib, -I and MODELICAPATH folders) rarely change, and parsing them
 # took most of a small model's build. Their syntax trees are pickled in
 # $MDLC_CACHE/ast, one file per library path (so the cache does not grow when
 # a file is edited), checked against the text's hash; the cache folder's name

@@ -226,7 +226,7 @@ class Library:
         """Resolve a dotted class name as written inside `scope`."""
         node = self.find(name, scope)
         if node is None:
-            raise MdlcError(f"unknown class '{name}'", span, notes=self._suggest(name))
+            raise MdlcError(f"unknown class '{name}'", span, notes=self.suggest(name))
         return node
 
     def find(self, name: str, scope: ClassNode) -> ClassNode | None:
@@ -269,7 +269,7 @@ class Library:
         local = imp.alias or imp.path[-1]
         return target if local == ident else None
 
-    def _suggest(self, name: str) -> tuple[str, ...]:
+    def suggest(self, name: str) -> tuple[str, ...]:
         """Close names among the classes known so far (reads no file); of
         several classes with a close name, the one nearest the name's package."""
         *package, last = name.split(".")
