@@ -137,7 +137,8 @@ class Library:
         for part in sd.within or ():
             node = parent.child(part)
             if node is None:
-                node = parent._children[part] = ClassNode(part, _join(parent.qualified, part), parent)
+                node = ClassNode(part, _join(parent.qualified, part), parent)
+                parent._children[part] = node
             parent = node
         for cd in sd.classes:
             if parent.folder is not None:

@@ -17,7 +17,8 @@ def shared(name: str) -> Path:
     for folder in (ROOT.parent / "shared" / name, Path("/work/shared") / name):
         if folder.is_dir():
             return folder
-    pytest.skip(f"{name} is not on this machine (looked in {ROOT.parent / 'shared'} and /work/shared)")
+    pytest.skip(f"{name} is not on this machine (looked in {ROOT.parent / 'shared'} "
+                "and /work/shared)")
 
 
 def test_an_msl_class_by_name_reads_only_the_files_it_needs():

@@ -43,8 +43,8 @@ def lib(tmp_path) -> Path:
     """Lib/ (package.mo, package.order) with Decay.mo, the subpackage Sub/ and a
     Broken.mo that does not parse; Tools.mo is a single-file package."""
     return write(tmp_path / "libs", {
-        "Lib/package.mo": "package Lib\n  constant Real g = 9.81;\n  type Rate = Real(unit = \"1/s\");\n"
-                          "end Lib;\n",
+        "Lib/package.mo": "package Lib\n  constant Real g = 9.81;\n"
+                          "  type Rate = Real(unit = \"1/s\");\nend Lib;\n",
         "Lib/package.order": "Sub\nDecay\nBroken\nRate\ng\n",
         "Lib/Decay.mo": DECAY,
         "Lib/Broken.mo": "within Lib;\nmodel Broken\n  Real x\nequation\nend Broken;\n",
@@ -145,7 +145,8 @@ def test_modelicapath_folders_are_roots_after_the_include_folders(lib, tmp_path,
 
 
 def test_a_versioned_folder_name_stores_the_unversioned_class(tmp_path):
-    libs = write(tmp_path / "libs", {"Lib 1.2/package.mo": "package Lib\n  type T = Real;\nend Lib;\n"})
+    libs = write(tmp_path / "libs",
+                 {"Lib 1.2/package.mo": "package Lib\n  type T = Real;\nend Lib;\n"})
     c = driver.load(None, [str(libs)], "Lib")
     assert c.library.find("Lib.T", c.library.root).ast.kind == "type"
 
@@ -160,7 +161,8 @@ def test_the_model_file_inside_an_include_folder_is_the_librarys_class(lib):
 
 
 def test_a_model_file_elsewhere_adds_its_classes_to_the_within_package(lib, tmp_path):
-    model = write(tmp_path, {"Twice.mo": "within Lib;\nmodel Twice\n  Decay d(k = 2 * Sub.rate);\nend Twice;\n"})
+    model = write(tmp_path, {
+        "Twice.mo": "within Lib;\nmodel Twice\n  Decay d(k = 2 * Sub.rate);\nend Twice;\n"})
     c = driver.load(str(model / "Twice.mo"), [str(lib)], None)
     assert c.model_name == "Lib.Twice"
     assert flat_value(c, "d.k") == 4.0
@@ -180,7 +182,8 @@ def test_a_model_file_in_a_library_with_the_wrong_within_is_an_error(lib):
 
 def test_used_libraries_must_be_on_a_root(lib, tmp_path):
     ok = 'model M\n  Lib.Decay d;\n  annotation(uses(Lib(version = "1.0")));\nend M;\n'
-    write(tmp_path, {"M.mo": ok, "N.mo": ok.replace("uses(Lib", "uses(Lib(version = \"1.0\"), Nowhere")})
+    nowhere = ok.replace("uses(Lib", "uses(Lib(version = \"1.0\"), Nowhere")
+    write(tmp_path, {"M.mo": ok, "N.mo": nowhere})
     assert driver.load(str(tmp_path / "M.mo"), [str(lib)], None).model_name == "M"
     with pytest.raises(MdlcError) as err:
         driver.load(str(tmp_path / "N.mo"), [str(lib)], None)
@@ -190,7 +193,8 @@ def test_used_libraries_must_be_on_a_root(lib, tmp_path):
 
 
 def test_bytes_that_are_not_utf8_are_reported_at_their_line_and_column(lib, tmp_path):
-    bad = write(tmp_path, {"Bad.mo": "model Bad\n  Real x \"\xe9t\xe9\"".encode("utf-8") + b" \xff;\nend Bad;\n"})
+    text = "model Bad\n  Real x \"\xe9t\xe9\"".encode("utf-8") + b" \xff;\nend Bad;\n"
+    bad = write(tmp_path, {"Bad.mo": text})
     with pytest.raises(MdlcError) as err:
         driver.load(str(bad / "Bad.mo"), [str(lib)], None)
     span = err.value.diagnostics[0].span
@@ -206,7 +210,8 @@ def test_library_files_go_through_the_parse_cache(lib, monkeypatch):
     driver.compile_model(driver.load(None, [str(lib)], "Lib.Decay"), "flat")
     calls = []
     real_parse = driver.parse
-    monkeypatch.setattr(driver, "parse", lambda text, path: calls.append(path) or real_parse(text, path))
+    monkeypatch.setattr(driver, "parse",
+                        lambda text, path: calls.append(path) or real_parse(text, path))
     c = driver.compile_model(driver.load(None, [str(lib)], "Lib.Decay"), "flat")
     assert calls == [] and c.flat.variables["k"].value == 2.0
 
@@ -237,7 +242,7 @@ def test_mdl_files_in_a_package_mdl_folder_must_say_within_that_package(tmp_path
     libs = write(tmp_path / "libs", {
         "Pkg/package.mdl": "package Pkg\nend Pkg;\n",
         "Pkg/Parts.mdl": "within Pkg;\nmodel A\nend A;\n",
-        "Free/Placed.mdl": "within Pkg;\nmodel B\nend B;\n"})  # mdlc's free layout: within places it
+        "Free/Placed.mdl": "within Pkg;\nmodel B\nend B;\n"})  # free layout: within places it
     c = driver.load(None, [str(libs)], "Pkg.B")
     assert c.library.find("Pkg.A", c.library.root) is not None
     (libs / "Pkg" / "Parts.mdl").write_text("within Other;\nmodel A\nend A;\n")
@@ -249,7 +254,7 @@ def test_mdl_files_in_a_package_mdl_folder_must_say_within_that_package(tmp_path
 def test_a_root_given_twice_is_searched_once(lib, monkeypatch):
     from mdlc.library import stdlib_dir
     monkeypatch.setenv("MODELICAPATH", str(lib))
-    c = driver.load(None, [str(stdlib_dir()), str(lib)], "Electrical.Resistor")  # not "defined twice"
+    c = driver.load(None, [str(stdlib_dir()), str(lib)], "Electrical.Resistor")  # no "twice"
     assert c.library.roots == [stdlib_dir(), lib]
 
 
