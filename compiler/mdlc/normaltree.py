@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from .ir import expr as fx
 from .ir.equations import Equation, Equations, TreeReport
-from .ir.flat import ElementKind
+from .ir.flat import REFERENCE, ElementKind
 from .ir.source import MdlcError
 from .ir.sysgraph import SystemGraph
 from .structure.spanning import (fundamental_circuits, fundamental_cutsets,
@@ -83,14 +83,14 @@ def normal_tree(g: SystemGraph) -> Equations:
         e = ge.edge
         if e.kind == ElementKind.ACROSS_STORE:
             natural = in_tree[k]
-            priority[e.across] = STATE_PREFERRED if natural else STATE_DEPENDENT
+            priority[e.state or e.across] = STATE_PREFERRED if natural else STATE_DEPENDENT
             if not natural:
-                dependent.append(e.across)
+                dependent.append(e.state or e.across)
         elif e.kind == ElementKind.THROUGH_STORE:
             natural = not in_tree[k]
-            priority[e.through] = STATE_PREFERRED if natural else STATE_DEPENDENT
+            priority[e.state or e.through] = STATE_PREFERRED if natural else STATE_DEPENDENT
             if not natural:
-                dependent.append(e.through)
+                dependent.append(e.state or e.through)
 
     report = TreeReport(tuple(k for k in range(len(g.edges)) if in_tree[k]),
                         tuple(k for k in range(len(g.edges)) if not in_tree[k]),
@@ -159,7 +159,14 @@ def _connector_equations(g: SystemGraph, in_tree: list[bool],
         edges_at.setdefault(ge.from_node, []).append(k)
         edges_at.setdefault(ge.to_node, []).append(k)
 
+    # a terminal edge (a connector of a component without branches, see
+    # elaborate.connections) has the connector's own variables as across and through:
+    # the tree's equations already define them
+    direct = {ge.edge.from_terminal for ge in g.edges if ge.edge.to_terminal == REFERENCE
+              and ge.edge.through == f"{ge.edge.from_terminal}.{ge.edge.domain.through}"}
     for name, term in flat.terminals.items():
+        if name in direct:
+            continue
         node = g.terminal_to_node[name]
         across = f"{name}.{term.domain.across}"
         through = f"{name}.{term.domain.through}"

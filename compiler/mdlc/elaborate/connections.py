@@ -63,7 +63,18 @@ class Connections:
             if tx is None or ty is None or tx.domain != ty.domain:
                 raise MdlcError(f"cannot connect '{x.path}' ({_kind(tx)}) to '{y.path}' "
                                 f"({_kind(ty)})", eq.span)
+            for t in (tx, ty):
+                if t.component == scope:
+                    self.outside_connected.add(t.name)
             self.connections.append(Connection(x.path, y.path, eq.span))
+            return
+        if x.path in self.mls_connectors or y.path in self.mls_connectors:
+            mx = [(n, flow) for n, _, flow in self._connector_members(x)]
+            my = [(n, flow) for n, _, flow in self._connector_members(y)]
+            if mx != my:
+                raise MdlcError(f"cannot connect '{x.path}' and '{y.path}': their connector "
+                                f"types do not match", eq.span)
+            self.mls_links.append((x.path, y.path, scope, eq.span))
             return
         fx_, fy_ = multibody_marker(x.cls) == "Frame", multibody_marker(y.cls) == "Frame"
         if fx_ or fy_:  # MultiBody frames: kept as connections for the multibody stage
@@ -90,6 +101,66 @@ class Connections:
                 if sub is not None:
                     out += [(comp.name + n, p) for n, p in self._signal_vars(sub)]
         return out
+
+    def _connector_members(self, inst: Inst) -> list[tuple[str, str, bool]]:
+        """The scalar variables of a connector: (name inside it, flat name, is a flow)."""
+        if inst.builtin is not None:
+            return [("", inst.path, bool(inst.prefixes[2]))]
+        out = []
+        for comp, _ in inst.expanded.components:  # type: ignore[union-attr]
+            if comp.variability is not None:
+                continue  # parameters and constants take no part in a connection
+            for sub in _flat_insts(self.child(inst, comp.name, None)):
+                if sub is not None:
+                    out += [(f"{comp.name}{n and '.' + n}", path, flow or comp.flow)
+                            for n, path, flow in self._connector_members(sub)]
+        return out
+
+    def _mls_connection_equations(self) -> None:
+        """MLS 9.2 for the connectors that define no energy domain (several potentials or
+        flows, arrays, records): the connects form connection sets of (connector, side),
+        a connector being *inside* in a connect of an enclosing component and *outside*
+        in its own component's connect. In each set the potentials are equal and the
+        flows sum to zero, inside ones with +, outside ones with -; an inside connector
+        in no connect is a set of its own, so its flows are zero."""
+        parent: dict[tuple[str, bool], tuple[str, bool]] = {}
+
+        def find(n: tuple[str, bool]) -> tuple[str, bool]:
+            while parent.setdefault(n, n) != n:
+                n = parent[n]
+            return n
+        spans: dict[tuple[str, bool], Span] = {}
+        for a, b, scope, span in self.mls_links:
+            ends = []
+            for path in (a, b):
+                owner = path.rsplit(".", 1)[0] if "." in path else ""
+                end = (path, owner != scope)  # (connector, is inside)
+                spans.setdefault(end, span)
+                ends.append(end)
+            ra, rb = find(ends[0]), find(ends[1])
+            if ra != rb:
+                parent[ra] = rb
+        for path, inst in self.mls_connectors.items():
+            if path.rsplit(".", 1)[0] if "." in path else "":
+                find((path, True))  # a connector of a part: inside at its parent's level
+        sets: dict[tuple[str, bool], list[tuple[str, bool]]] = {}
+        for end in parent:
+            sets.setdefault(find(end), []).append(end)
+        for members in sets.values():
+            span = next((spans[m] for m in members if m in spans),
+                        self.component_spans.get(members[0][0].rsplit(".", 1)[0]))
+            scalars = [(inside, self._connector_members(self.mls_connectors[path]))
+                       for path, inside in members]
+            first = scalars[0][1]
+            for k, (_, var, flow) in enumerate(first):
+                if flow:
+                    terms = [(+1 if inside else -1, fx.Var(ms[k][1])) for inside, ms in scalars]
+                    self.equations.append(FlatEquation(fx.ZERO, fx.signed_sum(terms),
+                                                       "connect", span, "connect"))
+                else:
+                    for _, ms in scalars[1:]:
+                        self.equations.append(FlatEquation(fx.Var(var), fx.Var(ms[k][1]),
+                                                           "connect", span, "connect"))
 
     # ------------------------------------------------------------ signal causality
 
@@ -191,22 +262,75 @@ class Connections:
             if len(domains) != 1:
                 raise MdlcError("a branch must join terminals of one energy domain", br.span)
             edges.append((domains.pop(), ends[0], ends[1], across, through, br.span))
-        incid = [_names(e) for e in own_equations]
+        self._add_edges(inst.path, edges, [_names(e) for e in own_equations], False)
+
+    def _add_edges(self, path: str, edges: list[tuple], incid: list[dict[str, bool]],
+                   follow_aliases: bool) -> None:
+        """Classify a component's edges (domain, from, to, across, through, span) from its
+        own equations (`incid`, one _names() each) and add them to the terminal graph."""
         # the classes depend only on the shape of the component's equations (names
         # relative to the component, derivative flags, the variables' kinds): the
         # instances of one class mostly share it, so it is classified once
-        prefix = inst.path + "." if inst.path else ""
-        shape = _edge_shape(prefix, edges, incid, self.variables)
+        prefix = path + "." if path else ""
+        shape = (follow_aliases, _edge_shape(prefix, edges, incid, self.variables))
         classes = self.edge_classes.get(shape)
         if classes is None:
-            unclassified = [Edge(inst.path, *e[:5], ElementKind.DISSIPATOR, e[5]) for e in edges]
+            unclassified = [Edge(path, *e[:5], ElementKind.DISSIPATOR, e[5]) for e in edges]
             partners = _transformer_partners(unclassified, incid, self.variables)
-            classes = self.edge_classes[shape] = tuple(
-                (_classify(edge, unclassified, incid, self.variables),
-                 _relative(prefix, partners.get(edge.across, ""))) for edge in unclassified)
-        for (domain, start, end, across, through, span), (kind, partner) in zip(edges, classes):
-            self.edges.append(Edge(inst.path, domain, start, end, across, through, kind, span,
-                                   _absolute(prefix, partner)))
+            found = []
+            for edge in unclassified:
+                kind, state = _classify(edge, unclassified, incid, self.variables,
+                                        follow_aliases)
+                found.append((kind, _relative(prefix, partners.get(edge.across, "")),
+                              _relative(prefix, state)))
+            classes = self.edge_classes[shape] = tuple(found)
+        for (domain, start, end, across, through, span), (kind, partner, state) in \
+                zip(edges, classes):
+            self.edges.append(Edge(path, domain, start, end, across, through, kind, span,
+                                   _absolute(prefix, partner), _absolute(prefix, state)))
+
+    def _terminal_edges(self, inst: Inst, start: int) -> None:
+        """The terminal graph of a component without `branches` (an MSL-style component
+        that writes its connector variables into plain equations).
+
+        Two terminals a, b of one domain whose equations are those of a two-terminal
+        element - `u = a.e - b.e` and two equations implying `a.f = w` and
+        `b.f = -w` (`0 = a.f + b.f; w = a.f`, or `b.f = -w; w = a.f`, either side
+        of `=`, any signs that mean the same) for component variables u, w - become
+        one edge a -> b with across u and through w, exactly what `branches u, w :
+        a -> b;` would give, and those three equations are dropped (the graph's
+        equations and the connector equations replace them). Every other terminal
+        becomes a terminal edge from its node to the domain's reference node with the
+        connector's potential as across and its flow as through: its tree equation is
+        the MLS connection equation (equal potentials, flows summing to zero, zero
+        flow at an unconnected connector)."""
+        path = inst.path
+        terms = [t for t in self.terminals_of.get(path, ()) if t not in self.outside_connected]
+        if not terms:
+            return
+        own = self.equations[start:]
+        pairs, used = _two_terminal_elements(own, terms, self.terminals, self.variables,
+                                             path + ".")
+        if used:
+            own = [e for k, e in enumerate(own) if k not in used]
+            self.equations[start:] = own
+        incid = [_names(e) for e in own]
+        for t in terms:  # `Real T = ...` modifiers on a connector's variables count too
+            incid += [_names(e) for e in self.binding_equations.get(t, ())]
+        edges = list(pairs)
+        paired = {e[1] for e in pairs} | {e[2] for e in pairs}
+        for t in terms:
+            if t in paired:
+                continue
+            domain = self.terminals[t].domain
+            across, through = f"{t}.{domain.across}", f"{t}.{domain.through}"
+            if not any(across in s or through in s for s in incid):
+                raise MdlcError(f"component '{path}' has no equations for its connector "
+                                f"'{t}': neither '{across}' nor '{through}' appears in them, "
+                                f"and it is not connected inside the component",
+                                self.component_spans.get(path) or self.terminals[t].span)
+            edges.append((domain, t, REFERENCE, across, through, self.terminals[t].span))
+        self._add_edges(path, edges, incid, True)
 
     def _branch_var(self, ref: ast.NameRef, ctx: Ctx) -> str:
         v = self.flatten(ref, ctx)
@@ -302,7 +426,8 @@ def _edge_shape(prefix: str, edges: list[tuple], incid: list[dict[str, bool]],
 
 
 def _classify(edge: Edge, edges: list[Edge], incid: list[dict[str, bool]],
-              variables: dict[str, FlatVariable]) -> ElementKind:
+              variables: dict[str, FlatVariable], follow_aliases: bool = False
+              ) -> tuple[ElementKind, str]:
     """The element class of an edge, from the variables of its component's own
     equations (`incid`, one _names() per equation).
 
@@ -311,16 +436,24 @@ def _classify(edge: Edge, edges: list[Edge], incid: list[dict[str, bool]],
     through variable is given, but not when the across is given, the element
     fixes its across (an across driver: source, short); the reverse is a
     through driver (current source, open circuit); both is a dissipator.
+
+    With follow_aliases (a terminal edge, whose across and through are connector
+    variables) the differentiated variable may be an alias of the edge's
+    variable (`T = port.T; C*der(T) = port.Q_flow`); it is returned with the
+    class as the store's state ('' when it is the edge's own variable).
     """
     if variables[edge.across].causality == "input":
-        return ElementKind.ACROSS_DRIVER  # e.g. a signal-controlled voltage source
+        return ElementKind.ACROSS_DRIVER, ""  # e.g. a signal-controlled voltage source
     if variables[edge.through].causality == "input":
-        return ElementKind.THROUGH_DRIVER
+        return ElementKind.THROUGH_DRIVER, ""
     other_edges = {n for e in edges if e is not edge for n in (e.across, e.through)}
-    if _relates(edge.across, edge.through, incid, other_edges, variables):
-        return ElementKind.ACROSS_STORE
-    if _relates(edge.through, edge.across, incid, other_edges, variables):
-        return ElementKind.THROUGH_STORE
+    for own, other, kind in ((edge.across, edge.through, ElementKind.ACROSS_STORE),
+                             (edge.through, edge.across, ElementKind.THROUGH_STORE)):
+        names = _aliases(own, incid, other_edges | {other}, variables) if follow_aliases \
+            else [own]
+        for name in names:
+            if _relates(name, other, incid, other_edges, variables):
+                return kind, "" if name == own else name
     prefix = edge.component + "." if edge.component else ""
     unknowns = sorted({name for s in incid for name in s if name.startswith(prefix)
                        and variables.get(name) is not None
@@ -334,10 +467,27 @@ def _classify(edge: Edge, edges: list[Edge], incid: list[dict[str, bool]],
 
     across_given, through_given = solvable(edge.across), solvable(edge.through)
     if through_given and not across_given:
-        return ElementKind.ACROSS_DRIVER
+        return ElementKind.ACROSS_DRIVER, ""
     if across_given and not through_given:
-        return ElementKind.THROUGH_DRIVER
-    return ElementKind.DISSIPATOR
+        return ElementKind.THROUGH_DRIVER, ""
+    return ElementKind.DISSIPATOR, ""
+
+
+def _aliases(name: str, incid: list[dict[str, bool]], blocked: set[str],
+             variables: dict[str, FlatVariable]) -> list[str]:
+    """name and the variables tied to it by equations of just two continuous
+    variables (`T = port.T`, `phi = flange_a.phi`), nearest first."""
+    out, k = [name], 0
+    while k < len(out):
+        for s in incid:
+            if len(s) == 2 and out[k] in s:
+                other = next(n for n in s if n != out[k])
+                var = variables.get(other)
+                if other not in out and other not in blocked and var is not None and \
+                        var.variability == "continuous" and var.causality != "input":
+                    out.append(other)
+        k += 1
+    return out
 
 
 def _matches_every_row(rows: list[list[int]], n_cols: int) -> bool:
@@ -394,3 +544,96 @@ def _transformer_partners(edges: list[Edge], incid: list[dict[str, bool]],
     if {a.across, b.across} in sets and {a.through, b.through} in sets:
         return {a.across: b.across, b.across: a.across}
     return {}
+
+
+# ============================================================ two-terminal elements
+
+def _linear_form(e: fx.Expr, sign: int, out: dict[str, int]) -> bool:
+    """Adds sign * e to out when e is a sum of plain variables (+, -, 0)."""
+    t = type(e)
+    if t is fx.Var and not e.der:
+        out[e.name] = out.get(e.name, 0) + sign
+        return True
+    if t is fx.Num:
+        return e.value == 0
+    if t is fx.Neg:
+        return _linear_form(e.operand, -sign, out)
+    if t is fx.BinOp and e.op in "+-":
+        return _linear_form(e.left, sign, out) and \
+            _linear_form(e.right, sign if e.op == "+" else -sign, out)
+    return False
+
+
+def _two_terminal_elements(own: list[FlatEquation], terms: list[str],
+                           terminals: dict[str, Terminal], variables: dict[str, FlatVariable],
+                           prefix: str) -> tuple[list[tuple], set[int]]:
+    """The two-terminal elements among a component's equations (see
+    Connections._terminal_edges): their edges (domain, from, to, across, through,
+    span) and the indices of the equations they replace."""
+    role: dict[str, tuple[str, str]] = {}  # connector variable -> (terminal, 'e' | 'f')
+    for t in terms:
+        d = terminals[t].domain
+        role[f"{t}.{d.across}"], role[f"{t}.{d.through}"] = (t, "e"), (t, "f")
+
+    def local(name: str) -> bool:
+        var = variables.get(name)
+        return name.startswith(prefix) and name not in role and var is not None and \
+            var.variability == "continuous" and var.causality != "input"
+    forms: list[tuple[int, dict[str, int]]] = []
+    for k, eq in enumerate(own):
+        form: dict[str, int] = {}
+        if _linear_form(eq.lhs, 1, form) and _linear_form(eq.rhs, -1, form):
+            form = {n: c for n, c in form.items() if c}
+            if 2 <= len(form) <= 3 and all(abs(c) == 1 for c in form.values()) and \
+                    all(n in role or local(n) for n in form):
+                forms.append((k, form))
+    edges, used = [], set()
+    for k, form in forms:
+        # u = from.e - to.e: c_u*u + c_from*from.e + c_to*to.e = 0, c_from = -c_u = -c_to
+        us = [n for n in form if n not in role]
+        ends = [n for n in form if n in role and role[n][1] == "e"]
+        if len(us) != 1 or len(ends) != 2 or k in used:
+            continue
+        u, cu = us[0], form[us[0]]
+        start = next(role[n][0] for n in ends if form[n] == -cu)
+        end = next((role[n][0] for n in ends if form[n] == cu), None)
+        domain = terminals[start].domain
+        if end is None or start == end or terminals[end].domain != domain or \
+                {start, end} & ({e[1] for e in edges} | {e[2] for e in edges}):
+            continue
+        f_from, f_to = f"{start}.{domain.through}", f"{end}.{domain.through}"
+        found = _flow_pair(forms, used | {k}, f_from, f_to, u, role.keys())
+        if found is None:
+            continue
+        w, flow_eqs = found
+        used |= {k, *flow_eqs}
+        edges.append((domain, start, end, u, w, own[k].span))
+    return edges, used
+
+
+def _flow_pair(forms: list[tuple[int, dict[str, int]]], used: set[int], f_from: str,
+               f_to: str, u: str, connector_vars) -> tuple[str, tuple[int, int]] | None:
+    """Two equations that together say f_from = w, f_to = -w for one component
+    variable w: each x*f_from + y*f_to + z*w = 0 with z = y - x (what those two
+    imply), the two not multiples of each other."""
+    candidates: dict[str | None, list[tuple[int, tuple[int, int, int]]]] = {}
+    for k, form in forms:
+        if k in used or not ({f_from, f_to} & form.keys()):
+            continue
+        rest = [n for n in form if n not in (f_from, f_to)]
+        if len(rest) > 1 or (rest and (rest[0] == u or rest[0] in connector_vars)):
+            continue
+        w = rest[0] if rest else None
+        x, y, z = form.get(f_from, 0), form.get(f_to, 0), form.get(w, 0) if w else 0
+        if z == y - x:
+            candidates.setdefault(w, []).append((k, (x, y, z)))
+    plain = candidates.pop(None, [])
+    for w, with_w in candidates.items():
+        options = with_w + plain
+        for i, (k1, v1) in enumerate(options):
+            for k2, v2 in options[i + 1:]:
+                cross = (v1[0] * v2[1] - v1[1] * v2[0], v1[0] * v2[2] - v1[2] * v2[0],
+                         v1[1] * v2[2] - v1[2] * v2[1])
+                if any(cross):
+                    return w, (k1, k2)
+    return None

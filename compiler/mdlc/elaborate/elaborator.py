@@ -61,10 +61,18 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         self.values: dict[str, float] = {}  # evaluated parameters
         self.evaluating: set[str] = set()
         self.declaring: set[str] = set()  # paths of components being declared (cycles)
-        self.domains: dict[str, Domain] = {}
+        self.domains: dict[tuple, Domain] = {}  # (potential, unit, flow, unit) -> domain
+        self.terminals_of: dict[str, list[str]] = {}  # component path -> its terminals
+        # terminals connected from inside their own component (the ports of a composite
+        # model): they join its parts' nodes and get no terminal edge of their own
+        self.outside_connected: set[str] = set()
+        # connectors with flows that define no domain (MLS equations): path -> instance,
+        # and their connects (a, b, path of the component whose connect it is, span)
+        self.mls_connectors: dict[str, Inst] = {}
+        self.mls_links: list[tuple[str, str, str, Span]] = []
         self.binding_equations: dict[str, list[FlatEquation]] = {}
         self.connector_domain: dict[int, Domain | None] = {}
-        self.edge_classes: dict[tuple, tuple] = {}  # see Connections._branches
+        self.edge_classes: dict[tuple, tuple] = {}  # see Connections._add_edges
         self.choices: list[ReplaceableChoice] = []
         # signal connections for the causality check: (var a, var b, scope, span), where
         # scope is the path of the component whose equation section has the connect
@@ -99,6 +107,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         self._init_inst(top)
         self._instantiate_all(top)
         self._equations_of(top)
+        self._mls_connection_equations()
         self._check_signals()
         self._mark_when_assigned()
         for name, var in self.variables.items():
@@ -514,16 +523,20 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             self.unmodified_variables[key] = tuple(getattr(var, f) for f in _VARIABLE_FIELDS)
 
     def _terminal(self, inst: Inst) -> None:
-        """A physical connector instance (one across, one flow variable) is a terminal."""
+        """A physical connector instance (one across, one flow variable) is a terminal;
+        a connector with flows of another shape is kept for the MLS connection equations."""
         exp = inst.expanded
         if exp is None or exp.kind != "connector":
             return
         domain = self._domain(inst.cls)  # type: ignore[arg-type]
         if domain is None:
+            if any(c.flow for c, _ in exp.components):
+                self.mls_connectors[inst.path] = inst
             return
         component = inst.path.rsplit(".", 1)[0] if "." in inst.path else ""
         self.terminals[inst.path] = Terminal(inst.path, domain, component, inst.decl.span
                                              if inst.decl else Span("", 0, 0))
+        self.terminals_of.setdefault(component, []).append(inst.path)
         across = self.child(inst, domain.across, None)
         through = self.child(inst, domain.through, None)
         if isinstance(across, Inst) and across.path in self.variables:
@@ -538,22 +551,52 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         return self.connector_domain[key]
 
     def _find_domain(self, cls: ClassNode) -> Domain | None:
+        """The energy domain of a connector with one scalar potential and one scalar flow
+        variable, identified by structure - (potential name, unit, flow name, unit) - so
+        that connectors of two libraries with the same variables are one domain (a
+        `SI.Voltage v` and a `Modelica.Units.SI.ElectricPotential v` are both "V").
+        None for a signal connector and for other connectors with flows (several
+        potentials or flows, arrays, records: connected by the MLS equations)."""
         exp = self.expand(cls)
-        flows = [c for c, _ in exp.components if c.flow]
-        others = [c for c, _ in exp.components if not c.flow and c.variability is None]
+        for c, _ in exp.components:
+            if c.stream:
+                raise MdlcError(f"stream connectors are not supported ('{c.name}' of "
+                                f"'{cls.qualified}' is a stream variable)", c.span)
+        flows = [(c, s) for c, s in exp.components if c.flow]
+        others = [(c, s) for c, s in exp.components if not c.flow and c.variability is None]
         if not flows:
             return None
-        if len(flows) != 1 or len(others) != 1 or flows[0].dims or others[0].dims:
-            raise MdlcError(f"connector '{cls.qualified}' must have exactly one across and one "
-                            f"flow variable to define an energy domain", cls.ast.span)
-        key = f"{others[0].name}/{flows[0].name}/{others[0].type_name.dotted}/" \
-              f"{flows[0].type_name.dotted}"
+        if len(flows) != 1 or len(others) != 1 or flows[0][0].dims or others[0][0].dims or \
+                not self._is_real_scalar(*flows[0]) or not self._is_real_scalar(*others[0]):
+            return None
+        (pot, pot_scope), (flow, flow_scope) = others[0], flows[0]
+        key = (pot.name, self._declared_unit(pot, pot_scope), flow.name,
+               self._declared_unit(flow, flow_scope))
         while cls.ast.short is not None:  # `PositivePin = Pin` belongs to Pin's domain
             cls = self.lib.lookup(cls.ast.short.base.dotted, cls.parent or self.lib.root,
                                   cls.ast.span)
         if key not in self.domains:
-            self.domains[key] = Domain(cls.qualified, others[0].name, flows[0].name)
+            self.domains[key] = Domain(cls.qualified, pot.name, flow.name)
         return self.domains[key]
+
+    def _is_real_scalar(self, decl: ast.Component, scope: ClassNode) -> bool:
+        _, exp, builtin = self._declared_type(decl, scope)
+        return builtin == "Real" and not (exp is not None and exp.dims)
+
+    def _declared_unit(self, decl: ast.Component, scope: ClassNode) -> str:
+        """The unit of a declaration: its own `unit = ...` modifier, else its type's."""
+        mod = decl.modification
+        for arg in (mod.arguments if mod is not None else ()):
+            m = arg.modification
+            if arg.name == ("unit",) and m is not None and isinstance(m.binding, ast.StringLit):
+                return m.binding.value
+        _, exp, _ = self._declared_type(decl, scope)
+        if exp is None:
+            return ""
+        unit = self._type_attributes(exp).sub.get("unit")
+        if unit is not None and isinstance(unit.binding, ast.StringLit):
+            return unit.binding.value
+        return ""
 
     # ------------------------------------------------------------ parameters
 
@@ -978,6 +1021,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                                 "equations instead", alg.span)
             if exp.branches:
                 self._branches(node, exp, self.equations[start:])
+            elif node.path:
+                self._terminal_edges(node, start)
             kids = [node.children.get(c.name) for c, _ in exp.components]
             stack.extend(reversed(_containers(kids)))
 

@@ -89,6 +89,9 @@ class Edge:
     # across_1 = n*across_2, through_2 = -n*through_1), the across variable of the
     # other side: the normal tree puts exactly one side of such a pair in the tree
     partner: str = ""
+    # for a store whose across (or through) is an alias of the differentiated variable (a
+    # heat capacitor's `T = port.T; C*der(T) = port.Q_flow`), that variable: the state
+    state: str = ""
 
 
 @dataclass(frozen=True, slots=True)
