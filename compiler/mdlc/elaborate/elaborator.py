@@ -572,10 +572,18 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         (pot, pot_scope), (flow, flow_scope) = others[0], flows[0]
         key = (pot.name, self._declared_unit(pot, pot_scope), flow.name,
                self._declared_unit(flow, flow_scope))
-        while cls.ast.short is not None:  # `PositivePin = Pin` belongs to Pin's domain
-            cls = self.lib.lookup(cls.ast.short.base.dotted, cls.parent or self.lib.root,
-                                  cls.ast.span)
         if key not in self.domains:
+            # named after the base connector: `PositivePin = Pin` and `connector Flange_a
+            # extends Flange; end Flange_a;` are Pin's and Flange's domains
+            while True:
+                d = cls.ast
+                if d.short is not None:
+                    base = d.short.base
+                elif len(d.extends) == 1 and not d.components:
+                    base = d.extends[0].base
+                else:
+                    break
+                cls = self.lib.lookup(base.dotted, cls.parent or self.lib.root, d.span)
             self.domains[key] = Domain(cls.qualified, pot.name, flow.name)
         return self.domains[key]
 
