@@ -82,15 +82,19 @@ def normal_tree(g: SystemGraph) -> Equations:
     for k, ge in enumerate(g.edges):
         e = ge.edge
         if e.kind == ElementKind.ACROSS_STORE:
-            natural = in_tree[k]
-            priority[e.state or e.across] = STATE_PREFERRED if natural else STATE_DEPENDENT
-            if not natural:
-                dependent.append(e.state or e.across)
+            store, natural = e.state or e.across, in_tree[k]
         elif e.kind == ElementKind.THROUGH_STORE:
-            natural = not in_tree[k]
-            priority[e.state or e.through] = STATE_PREFERRED if natural else STATE_DEPENDENT
-            if not natural:
-                dependent.append(e.state or e.through)
+            store, natural = e.state or e.through, not in_tree[k]
+        else:
+            continue
+        # a store with several edges (an MSL-style inertia: one terminal edge per flange,
+        # both with the state phi) is dependent as soon as one of them is forced over
+        if natural:
+            priority.setdefault(store, STATE_PREFERRED)
+        else:
+            priority[store] = STATE_DEPENDENT
+            if store not in dependent:
+                dependent.append(store)
 
     report = TreeReport(tuple(k for k in range(len(g.edges)) if in_tree[k]),
                         tuple(k for k in range(len(g.edges)) if not in_tree[k]),

@@ -134,3 +134,14 @@ def test_connector_without_equations_is_reported_at_the_users_line(tmp_path):
     assert f"{model}:3:" in proc.stderr
     assert "component 'P' has no equations for its connector 'P.p'" in proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+def test_rigidly_joined_inertias_are_one_mass(simulate):
+    """J1.flange_b on J2.flange_a: one terminal edge of the pair is forced out of the
+    tree, so J2's angle is a dependent store; with mdlc's Rotational.Fixed at the
+    spring's other end the pair swings at w = sqrt(c/(J1 + J2)) = 2."""
+    info = check_json("RigidInertias")
+    assert info["dependent_stores"] == ["J2.phi"] and len(info["states"]) == 2
+    res = run(simulate, "RigidInertias", "--tolerance", "1e-10")
+    assert peak_error(res["J1.phi"], np.cos(2 * res.time)) < 1e-6
+    assert np.max(np.abs(res["J2.phi"] - res["J1.phi"])) < 1e-9
