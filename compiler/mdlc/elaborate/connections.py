@@ -476,15 +476,18 @@ def _classify(edge: Edge, edges: list[Edge], incid: list[dict[str, bool]],
 def _aliases(name: str, incid: list[dict[str, bool]], blocked: set[str],
              variables: dict[str, FlatVariable]) -> list[str]:
     """name and the variables tied to it by equations of just two continuous
-    variables (`T = port.T`, `phi = flange_a.phi`), nearest first."""
+    variables (`T = port.T`, `phi = flange_a.phi`, `flange_a.s = s - L/2`),
+    nearest first."""
+    def unknown(n: str) -> bool:
+        var = variables.get(n)
+        return var is not None and var.variability == "continuous" and var.causality != "input"
+    ties = [names for names in ([n for n in s if unknown(n)] for s in incid) if len(names) == 2]
     out, k = [name], 0
     while k < len(out):
-        for s in incid:
-            if len(s) == 2 and out[k] in s:
-                other = next(n for n in s if n != out[k])
-                var = variables.get(other)
-                if other not in out and other not in blocked and var is not None and \
-                        var.variability == "continuous" and var.causality != "input":
+        for names in ties:
+            if out[k] in names:
+                other = names[1] if names[0] == out[k] else names[0]
+                if other not in out and other not in blocked:
                     out.append(other)
         k += 1
     return out
