@@ -256,3 +256,25 @@ end M;"""
         flat_of(text)
     # at the user's declaration `Probe probe;` in M
     assert err.value.diagnostics[0].span.line == text.splitlines().index("  Probe probe; Ground g;") + 1
+
+
+def test_sliding_mass_with_length_is_an_across_store_on_both_flanges():
+    """MSL's Mass: flange_a.s = s - L/2, flange_b.s = s + L/2 (L a parameter) tie both
+    flanges to s, whose derivative enters m*der(v) = flange_a.f + flange_b.f."""
+    flat = flat_of("""
+connector Flange
+  Real s(unit = "m");
+  flow Real f(unit = "N");
+end Flange;
+model Mass
+  parameter Real m = 1; parameter Real L = 0.2;
+  Flange flange_a; Flange flange_b; Real s; Real v;
+equation
+  flange_a.s = s - L/2; flange_b.s = s + L/2; v = der(s); m*der(v) = flange_a.f + flange_b.f;
+end Mass;
+model M
+  Mass mass;
+end M;""")
+    assert sorted((e.from_terminal, e.kind, e.state) for e in edges_of(flat, "mass")) == [
+        ("mass.flange_a", ElementKind.ACROSS_STORE, "mass.s"),
+        ("mass.flange_b", ElementKind.ACROSS_STORE, "mass.s")]
