@@ -278,3 +278,21 @@ end M;""")
     assert sorted((e.from_terminal, e.kind, e.state) for e in edges_of(flat, "mass")) == [
         ("mass.flange_a", ElementKind.ACROSS_STORE, "mass.s"),
         ("mass.flange_b", ElementKind.ACROSS_STORE, "mass.s")]
+
+
+def test_signal_driven_source_is_recognized_and_an_across_driver():
+    """MSL's SignalVoltage: its across u is the input v of the component."""
+    flat = flat_of(PIN + """
+model SignalVoltage
+  Pin p; Pin n; input Real v; Real i;
+equation
+  v = p.v - n.v; 0 = p.i + n.i; i = p.i;
+end SignalVoltage;
+model M
+  SignalVoltage s; Ground g;
+equation
+  s.v = 3; connect(s.n, g.p);
+end M;""")
+    (edge,) = edges_of(flat, "s")
+    assert (edge.from_terminal, edge.to_terminal, edge.across, edge.kind) == \
+        ("s.p", "s.n", "s.v", ElementKind.ACROSS_DRIVER)

@@ -581,7 +581,7 @@ def _two_terminal_elements(own: list[FlatEquation], terms: list[str],
     def local(name: str) -> bool:
         var = variables.get(name)
         return name.startswith(prefix) and name not in role and var is not None and \
-            var.variability == "continuous" and var.causality != "input"
+            var.variability == "continuous"  # an input is a driven element's u or w
     forms: list[tuple[int, dict[str, int]]] = []
     for k, eq in enumerate(own):
         form: dict[str, int] = {}
