@@ -7,6 +7,7 @@ Errors are peak-normalised: max |y - y_exact| / max |y_exact|.
 from __future__ import annotations
 
 import json
+import os
 from pathlib import Path
 
 import numpy as np
@@ -145,3 +146,26 @@ def test_rigidly_joined_inertias_are_one_mass(simulate):
     res = run(simulate, "RigidInertias", "--tolerance", "1e-10")
     assert peak_error(res["J1.phi"], np.cos(2 * res.time)) < 1e-6
     assert np.max(np.abs(res["J2.phi"] - res["J1.phi"])) < 1e-9
+
+
+REFS = Path(os.environ.get("MDLC_REFERENCE_RESULTS", "/work/shared/reference-results"))
+
+
+def test_cauer_low_pass_tree_as_with_branches_components():
+    """Built from MSL-style components, the filter's normal tree is that of the
+    `branches` version in examples/: 5 states of 7 stores, C3 and C5 dependent."""
+    info = check_json("CauerLowPass")
+    assert info["states"] == ["C1.v", "L1.i", "C2.v", "L2.i", "C4.v"]
+    assert info["dependent_stores"] == ["C3.v", "C5.v"]
+
+
+@pytest.mark.skipif(not (REFS / "CauerLowPassAnalog").is_dir(),
+                    reason=f"MSL reference results not found at {REFS}")
+def test_cauer_low_pass_matches_the_msl_reference(tmp_path):
+    case = REFS / "CauerLowPassAnalog"
+    signals = [s for s in (case / "comparisonSignals.txt").read_text().split() if s != "time"]
+    out = tmp_path / "cauer.csv"
+    proc = mdlc("simulate", HERE / "CauerLowPass.mdl", "-I", LIB, "--quiet", "--output", out)
+    assert proc.returncode == 0, proc.stderr
+    proc = mdlc("compare", out, case / "CauerLowPassAnalog.csv", "--vars", ",".join(signals))
+    assert f"compare: {len(signals)} passed, 0 failed" in proc.stdout, proc.stdout + proc.stderr
