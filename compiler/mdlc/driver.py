@@ -236,7 +236,11 @@ def _compile(c: Compilation, until: str) -> Compilation:
         return c
     # 4. alias elimination, index reduction, matching, BLT
     with timed("structure"):
-        c.causal = causalize(c.equations)
+        try:
+            c.causal = causalize(c.equations)
+        except MdlcError as err:
+            _note_imbalance(err, c.flat)
+            raise
         c.warnings += c.causal.warnings
         # base names only: generated code never carries this machine's paths
         c.causal.source_files = [Path(c.main.path).name] if c.main is not None else []
@@ -247,3 +251,14 @@ def _compile(c: Compilation, until: str) -> Compilation:
     with timed("codegen"):
         c.sources = codegen.generate(c.causal)
     return c
+
+
+def _note_imbalance(err: MdlcError, flat: FlatModel) -> None:
+    """An under- or over-determined model whose components without `branches` break
+    the MLS local balance: name them (the counts alone cannot say where)."""
+    if not flat.imbalanced or not err.diagnostics or "-determined" not in \
+            err.diagnostics[0].message:
+        return
+    first = err.diagnostics[0]
+    err.diagnostics[0] = dataclasses.replace(first, notes=first.notes + tuple(
+        "unbalanced: " + text for text in flat.imbalanced[:8]))

@@ -296,3 +296,28 @@ end M;""")
     (edge,) = edges_of(flat, "s")
     assert (edge.from_terminal, edge.to_terminal, edge.across, edge.kind) == \
         ("s.p", "s.n", "s.v", ElementKind.ACROSS_DRIVER)
+
+
+def test_under_determined_model_names_the_unbalanced_component():
+    """A one-port without its constitutive equation: the structural error says
+    which component breaks the local balance (3 equations where 4 are needed)."""
+    text = PIN + """
+partial model OnePort
+  Pin p; Pin n; Real v; Real i;
+equation
+  v = p.v - n.v; 0 = p.i + n.i; i = p.i;
+end OnePort;
+model Empty extends OnePort; end Empty;
+model Res extends OnePort; equation v = 2*i; end Res;
+model M
+  Empty e; Res r; Ground g;
+equation
+  connect(e.p, r.p); connect(e.n, r.n); connect(r.n, g.p);
+end M;"""
+    with pytest.raises(MdlcError, match="under-determined") as err:
+        compiled(text, "M", "causal")
+    line = text.splitlines().index("  Empty e; Res r; Ground g;") + 1
+    notes = err.value.diagnostics[0].notes
+    assert any(f"test.mdl:{line}:" in n and "component 'e' (Empty) has 3 equations, a "
+               "balanced one 4" in n for n in notes), notes
+    assert not any("'r'" in n or "'g'" in n for n in notes if n.startswith("unbalanced"))

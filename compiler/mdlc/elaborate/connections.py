@@ -309,6 +309,8 @@ class Connections:
         if not terms:
             return
         own = self.equations[start:]
+        self._check_local_balance(inst, len(own) + sum(
+            len(self.binding_equations.get(t, ())) for t in self.terminals_of[path]))
         pairs, used = _two_terminal_elements(own, terms, self.terminals, self.variables,
                                              path + ".")
         if used:
@@ -350,6 +352,37 @@ class Connections:
             raise MdlcError(f"'{ref.dotted}' is not a physical connector of this component",
                             ref.span)
         return node.path
+
+
+    def _check_local_balance(self, inst: Inst, n_equations: int) -> None:
+        """MLS 4.7 local balance of a leaf component: its equations must number its
+        unknowns less its connectors' flows (which the connections determine). Only
+        counted for components of plain continuous variables and terminals."""
+        exp = inst.expanded
+        if exp is None or exp.algorithms:
+            return
+        unknowns = flows = 0
+        for comp, _ in exp.components:
+            for node in _flat_insts(self.child(inst, comp.name, None)):
+                if node is None:
+                    continue
+                if node.builtin is not None:
+                    var = self.variables.get(node.path)
+                    if var is None or var.variability in _PARAMETRIC:
+                        continue
+                    if var.variability != "continuous":
+                        return  # discrete variables: their equations are in when-clauses
+                    unknowns += var.causality != "input"
+                elif node.path in self.terminals:
+                    unknowns, flows = unknowns + 2, flows + 1
+                else:
+                    return  # a part, a record, another kind of connector
+        if n_equations != unknowns - flows:
+            where = self.component_spans.get(inst.path)
+            self.imbalanced.append(
+                f"{where}: component '{inst.path}' ({inst.cls.qualified if inst.cls else ''}) "
+                f"has {n_equations} equations, a balanced one {unknowns - flows} (its "
+                f"{unknowns} unknowns less the {flows} flows its connections determine)")
 
 
 def multibody_marker(cls: ClassNode | None) -> str:

@@ -70,6 +70,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         # and their connects (a, b, path of the component whose connect it is, span)
         self.mls_connectors: dict[str, Inst] = {}
         self.mls_links: list[tuple[str, str, str, Span]] = []
+        self.imbalanced: list[str] = []  # see Connections._check_local_balance
         self.binding_equations: dict[str, list[FlatEquation]] = {}
         self.connector_domain: dict[int, Domain | None] = {}
         self.edge_classes: dict[tuple, tuple] = {}  # see Connections._add_edges
@@ -121,7 +122,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                          replaceables=self.choices, multibody_parts=self.multibody_parts,
                          frame_connections=self.frame_connections,
                          when_clauses=self.when_clauses, assertions=self.assertions,
-                         functions=self.functions)
+                         functions=self.functions, imbalanced=self.imbalanced)
 
     def _mark_when_assigned(self) -> None:
         """A variable assigned in a when-clause changes only at events: discrete."""

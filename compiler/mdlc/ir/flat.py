@@ -156,3 +156,7 @@ class FlatModel:
     events: object | None = None  # ir.events.EventInfo, set by the events stage
     # user functions called in expressions (ir.functions.FlatFunction), by qualified name
     functions: dict = field(default_factory=dict)
+    # components without `branches` whose equation count breaks the MLS local balance
+    # (4.7: equations = unknowns - flows of their connectors): a note for the under-
+    # or over-determined error, which by itself cannot tell which component it is
+    imbalanced: list[str] = field(default_factory=list)
