@@ -24,7 +24,7 @@ from __future__ import annotations
 
 from .ir import expr as fx
 from .ir.equations import Equation, Equations, TreeReport
-from .ir.flat import ElementKind
+from .ir.flat import REFERENCE, ElementKind
 from .ir.source import MdlcError
 from .ir.sysgraph import SystemGraph
 from .structure.spanning import (fundamental_circuits, fundamental_cutsets,
@@ -82,15 +82,19 @@ def normal_tree(g: SystemGraph) -> Equations:
     for k, ge in enumerate(g.edges):
         e = ge.edge
         if e.kind == ElementKind.ACROSS_STORE:
-            natural = in_tree[k]
-            priority[e.across] = STATE_PREFERRED if natural else STATE_DEPENDENT
-            if not natural:
-                dependent.append(e.across)
+            store, natural = e.state or e.across, in_tree[k]
         elif e.kind == ElementKind.THROUGH_STORE:
-            natural = not in_tree[k]
-            priority[e.through] = STATE_PREFERRED if natural else STATE_DEPENDENT
-            if not natural:
-                dependent.append(e.through)
+            store, natural = e.state or e.through, not in_tree[k]
+        else:
+            continue
+        # a store with several edges (an MSL-style inertia: one terminal edge per flange,
+        # both with the state phi) is dependent as soon as one of them is forced over
+        if natural:
+            priority.setdefault(store, STATE_PREFERRED)
+        else:
+            priority[store] = STATE_DEPENDENT
+            if store not in dependent:
+                dependent.append(store)
 
     report = TreeReport(tuple(k for k in range(len(g.edges)) if in_tree[k]),
                         tuple(k for k in range(len(g.edges)) if not in_tree[k]),
@@ -159,7 +163,14 @@ def _connector_equations(g: SystemGraph, in_tree: list[bool],
         edges_at.setdefault(ge.from_node, []).append(k)
         edges_at.setdefault(ge.to_node, []).append(k)
 
+    # a terminal edge (a connector of a component without branches, see
+    # elaborate.connections) has the connector's own variables as across and through:
+    # the tree's equations already define them
+    direct = {ge.edge.from_terminal for ge in g.edges if ge.edge.to_terminal == REFERENCE
+              and ge.edge.through == f"{ge.edge.from_terminal}.{ge.edge.domain.through}"}
     for name, term in flat.terminals.items():
+        if name in direct:
+            continue
         node = g.terminal_to_node[name]
         across = f"{name}.{term.domain.across}"
         through = f"{name}.{term.domain.through}"

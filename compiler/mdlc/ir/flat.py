@@ -89,6 +89,9 @@ class Edge:
     # across_1 = n*across_2, through_2 = -n*through_1), the across variable of the
     # other side: the normal tree puts exactly one side of such a pair in the tree
     partner: str = ""
+    # for a store whose across (or through) is an alias of the differentiated variable (a
+    # heat capacitor's `T = port.T; C*der(T) = port.Q_flow`), that variable: the state
+    state: str = ""
 
 
 @dataclass(frozen=True, slots=True)
@@ -153,3 +156,7 @@ class FlatModel:
     events: object | None = None  # ir.events.EventInfo, set by the events stage
     # user functions called in expressions (ir.functions.FlatFunction), by qualified name
     functions: dict = field(default_factory=dict)
+    # components without `branches` whose equation count breaks the MLS local balance
+    # (4.7: equations = unknowns - flows of their connectors): a note for the under-
+    # or over-determined error, which by itself cannot tell which component it is
+    imbalanced: list[str] = field(default_factory=list)
