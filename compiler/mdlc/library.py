@@ -110,6 +110,9 @@ class Library:
     def _from_import(self, imp: ast.Import, ident: str) -> ClassNode | None:
         target = self.find(".".join(imp.path), self.root)
         if target is None:
+            if not imp.wildcard and len(imp.path) > 1 and \
+                    self.find(".".join(imp.path[:-1]), self.root) is not None:
+                return None  # `import A.B.c` of a constant c of class A.B: not a class
             raise MdlcError(f"import of unknown class '{'.'.join(imp.path)}'", imp.span)
         if imp.wildcard:
             return target.children.get(ident)

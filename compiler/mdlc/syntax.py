@@ -43,11 +43,7 @@ KEYWORDS = frozenset("""
     then true type when while within
 """.split())
 
-_UNSUPPORTED_KEYWORDS = {
-    "enumeration": "enumeration types are not supported by mdlc",
-    "pure": "'pure' functions are not supported by mdlc",
-    "impure": "'impure' functions are not supported by mdlc",
-}
+_UNSUPPORTED_KEYWORDS: dict[str, str] = {}
 
 
 # ---------------------------------------------------------------- lexing
@@ -141,7 +137,7 @@ class _Lexer(Lexer):
                 if value in KEYWORDS:
                     raise _LexProblem(_UNSUPPORTED_KEYWORDS.get(
                         value, f"'{value}' is a reserved word"), tok)
-            elif kind in ("LPAR", "LSQB", "LBRACE"):
+            elif kind in ("LPAR", "LSQB", "LBRACE", "DOT_LBRACE"):
                 depth += 1
             elif kind in ("RPAR", "RSQB", "RBRACE"):
                 if depth:
@@ -227,11 +223,12 @@ _TERMINAL_WORDS = {
 }
 _HIDDEN_TERMINALS = {"$END", "END_SUB", "INITIAL_FN"}
 # terminals (by pattern) that can start an expression / equation / declaration
-_EXPR_START = {"(", "[", "{", "true", "false", "der", "not", "+", "-", ".+", ".-", "if",
+_EXPR_START = {"(", "[", "{", "true", "false", "der", "not", "+", "-", ".+", ".-", "if", ".",
                "IDENT", "UNSIGNED_NUMBER", "STRING", "END_SUB", "INITIAL_FN"}
 _EQUATION_START = _EXPR_START | {"connect", "for", "when", "while", "break", "return"}
 _DECLARATION_START = {"IDENT", "class", "model", "record", "block", "connector", "type",
-                      "package", "function", "operator", "expandable", "partial",
+                      "package", "function", "operator", "expandable", "partial", "pure",
+                      "impure", ".",
                       "encapsulated", "redeclare", "final", "inner", "outer", "replaceable",
                       "flow", "stream", "discrete", "parameter", "constant", "input",
                       "output", "import", "extends"}
@@ -437,6 +434,7 @@ _BINARY_LEVEL = {
 class _Name(NamedTuple):  # name: a.b.c
     parts: tuple[str, ...]
     span: Span
+    is_global: bool = False  # written with a leading '.'
 
 
 class _Subs(NamedTuple):  # array_subscripts
@@ -551,12 +549,25 @@ class _Within(NamedTuple):
     path: tuple[str, ...]
 
 
+class _ExternalCall(NamedTuple):  # external_function_call
+    output: "ast.NameRef | None"
+    function: ast.NameRef
+    args: tuple[ast.Expr, ...]
+    span: Span
+
+
+class _Output(NamedTuple):  # output_item of a tuple equation
+    expr: ast.Expr
+    span: Span
+
+
 @dataclass(frozen=True, slots=True)
 class _ClassPrefixes:
     partial: bool
     kind: str
-    qualifier: str | None  # 'operator' (record) | 'expandable' (connector)
+    qualifier: str | None  # 'operator' (record, function) | 'expandable' (connector)
     first: Token
+    purity: str | None = None  # 'pure' | 'impure' (function)
 
 
 @dataclass(frozen=True, slots=True)
@@ -568,6 +579,7 @@ class _ClassSpec:
     annotation: ast.Annotation | None
     end_name: str | None
     last: Any  # the token or value the class definition ends with
+    extends: "ast.Extends | None" = None  # of `extends Name(mods) ... end Name`
 
 
 @dataclass(frozen=True, slots=True)
@@ -650,27 +662,31 @@ class _ToAst(Transformer):
         prefixes: _ClassPrefixes = c[-2]
         spec: _ClassSpec = c[-1]
         body = spec.body or _EMPTY_BODY
+        extends = body.extends if spec.extends is None else (spec.extends,) + body.extends
         return ast.ClassDef(
             name=spec.name, kind=prefixes.kind, partial=prefixes.partial,
             encapsulated=len(c) == 3, description=spec.description,
-            components=body.components, extends=body.extends, imports=body.imports,
+            components=body.components, extends=extends, imports=body.imports,
             classes=body.classes, equations=body.equations,
             initial_equations=body.initial_equations, branches=body.branches,
             annotation=spec.annotation, short=spec.short,
             span=self._sp(prefixes.first if len(c) == 2 else c[0], spec.last),
             end_name=spec.end_name, kind_qualifier=prefixes.qualifier,
             algorithms=body.algorithms, initial_algorithms=body.initial_algorithms,
-            external=body.external)
+            external=body.external, purity=prefixes.purity,
+            class_extends=spec.extends is not None)
 
     def class_prefixes(self, c):
         """class_prefixes: PARTIAL? ("class" | "model" | OPERATOR? "record" | "block"
-                                    | EXPANDABLE? "connector" | "type" | "package" | "function")"""
+                                    | EXPANDABLE? "connector" | "type" | "package"
+                                    | (PURE | IMPURE)? OPERATOR? "function" | OPERATOR)"""
         words = [t.value for t in c]
         partial = words[0] == "partial"
         if partial:
             words = words[1:]
-        qualifier = words[0] if len(words) == 2 else None
-        return _ClassPrefixes(partial, words[-1], qualifier, c[0])
+        purity = words[0] if words[0] in ("pure", "impure") else None
+        qualifier = next((w for w in words[:-1] if w in ("operator", "expandable")), None)
+        return _ClassPrefixes(partial, words[-1], qualifier, c[0], purity)
 
     def long_class_specifier(self, c):
         """long_class_specifier: IDENT string_comment? composition "end" IDENT"""
@@ -684,6 +700,58 @@ class _ToAst(Transformer):
                                    f"'{name_tok.value}' opened on line {name_tok.line}",))
         return _ClassSpec(name_tok.value, description, body, None, body.annotation,
                           end_tok.value, end_tok)
+
+    def extends_class_specifier(self, c):
+        """long_class_specifier: EXTENDS IDENT class_modification? string_comment?
+                                 composition "end" IDENT
+        (the class is its inherited namesake, extended and modified, MLS 7.3.4)"""
+        mod = c[2] if isinstance(c[2], ast.Modification) else None
+        spec = self.long_class_specifier([x for x in c[1:] if x is not mod])
+        base = ast.NameRef((ast.NamePart(c[1].value),), self._tok(c[1]))
+        extends = ast.Extends(base, mod, self._sp(c[0], mod if mod is not None else c[1]))
+        return replace(spec, extends=extends)
+
+    def enumeration_specifier(self, c):
+        """short_class_specifier: IDENT "=" ENUMERATION "(" (enum_list | COLON)? RPAR comment?"""
+        name_tok, enum_tok = c[0], c[1]
+        literals: tuple = ()
+        unspecified = False
+        comment = _NO_COMMENT
+        rpar = None
+        for x in c[2:]:
+            if isinstance(x, Token):
+                if x.type == "COLON":
+                    unspecified = True
+                else:
+                    rpar = x
+            elif isinstance(x, tuple) and not isinstance(x, _Comment):
+                literals = x
+            else:
+                comment = x
+        enum = ast.Enumeration(literals, unspecified, self._sp(enum_tok, rpar))
+        base = ast.NameRef((ast.NamePart("enumeration"),), self._tok(enum_tok))
+        short = ast.ShortClass(base, (), None, None, None, enumeration=enum)
+        return _ClassSpec(name_tok.value, comment.description, None, short,
+                          comment.annotation, None, c[-1])
+
+    def enum_list(self, c):
+        """enum_list: enumeration_literal ("," enumeration_literal)*"""
+        return tuple(c)
+
+    def enumeration_literal(self, c):
+        """enumeration_literal: IDENT comment?"""
+        description = c[1].description if len(c) == 2 else ""
+        return ast.EnumLiteral(c[0].value, description, self._tok(c[0]))
+
+    def der_class_specifier(self, c):
+        """der_class_specifier: IDENT "=" DER "(" type_specifier "," IDENT ("," IDENT)* RPAR
+                                comment?"""
+        name_tok, base = c[0], c[2]
+        inputs = tuple(t.value for t in c[3:] if isinstance(t, Token) and t.type == "IDENT")
+        comment = c[-1] if isinstance(c[-1], _Comment) else _NO_COMMENT
+        short = ast.ShortClass(base, (), None, None, None, derivative_of=inputs)
+        return _ClassSpec(name_tok.value, comment.description, None, short,
+                          comment.annotation, None, c[-1])
 
     def short_class_specifier(self, c):
         """short_class_specifier: IDENT "=" base_prefix type_specifier array_subscripts?
@@ -754,7 +822,9 @@ class _ToAst(Transformer):
             else:  # the leading element_list
                 items = part
             for el in items:
-                if isinstance(el, _ComponentGroup):
+                if isinstance(el, tuple) and not isinstance(el, _ComponentGroup):
+                    imports.extend(el)  # import A.{B, C}
+                elif isinstance(el, _ComponentGroup):
                     components.extend(_components(el, protected))
                 elif isinstance(el, ast.Extends):
                     extends.append(el)
@@ -779,9 +849,10 @@ class _ToAst(Transformer):
                 annotation = x
             else:
                 call = x
-        output, function, args = call if call is not None else (None, None, ())
+        output, function, args = (call.output, call.function, call.args) if call is not None \
+            else (None, None, ())
         return ast.ExternalClause(language, output, function, args, annotation,
-                                  self._sp(c[0], c[-1] if len(c) > 1 else c[0]))
+                                  self._sp(c[0], c[-1]))
 
     def external_function_call(self, c):
         """external_function_call: component_reference (EQUAL component_reference)?
@@ -790,9 +861,10 @@ class _ToAst(Transformer):
         if args.named:
             raise MdlcError("the arguments of an external function call cannot be named",
                             args.named[0][1].span)
+        span = self._sp(c[0], args)
         if len(c) == 4:
-            return (c[0], c[2], args.args)
-        return (None, c[0], args.args)
+            return _ExternalCall(c[0], c[2], args.args, span)
+        return _ExternalCall(None, c[0], args.args, span)
 
     def public_section(self, c):
         """composition_section: "public" element_list"""
@@ -863,6 +935,13 @@ class _ToAst(Transformer):
     def import_wildcard(self, c):
         """import_clause: IMPORT name DOT_STAR comment?"""
         return ast.Import(c[1].parts, None, True, self._sp(c[0], c[2]))
+
+    def import_list(self, c):
+        """import_clause: IMPORT name DOT_LBRACE IDENT ("," IDENT)* RBRACE comment?
+        (`import A.{B, C}` is `import A.B; import A.C;`, MLS 13.2.1)"""
+        path = c[1].parts
+        return tuple(ast.Import(path + (t.value,), None, False, self._sp(c[0], t))
+                     for t in c[3:] if isinstance(t, Token) and t.type == "IDENT")
 
     def import_clause(self, c):
         """import_clause: IMPORT name comment?"""
@@ -972,30 +1051,45 @@ class _ToAst(Transformer):
         return ast.ModArg(name, mod, each, final, self._sp(c[0], c[-1]))
 
     def redeclare_class(self, c):
-        """element_redeclaration: REDECLARE EACH? FINAL? REPLACEABLE? class_prefixes
-                                  short_class_specifier"""
+        """element_redeclaration: REDECLARE? EACH? FINAL? REPLACEABLE? class_prefixes
+                                  short_class_specifier constraining_clause?
+        (`replaceable` without `redeclare` in a modification replaces all the same)"""
         each = any(isinstance(x, Token) and x.type == "EACH" for x in c)
         final = any(isinstance(x, Token) and x.type == "FINAL" for x in c)
+        replaceable = any(isinstance(x, Token) and x.type == "REPLACEABLE" for x in c)
+        constraint = None
+        if isinstance(c[-1], tuple) and isinstance(c[-1][0], ast.Constraint):
+            constraint = c[-1][0]
+            c = c[:-1]
         cd = self.class_definition(list(c[-2:]))
-        return ast.ModArg((cd.name,), None, each, final, self._sp(c[0], c[-1].last),
+        if replaceable or constraint is not None:
+            cd = replace(cd, replaceable=replaceable, constrainedby=constraint)
+        return ast.ModArg((cd.name,), None, each, final,
+                          self._sp(c[0], constraint if constraint is not None else c[-1].last),
                           redeclare=cd)
 
     def redeclare_component(self, c):
-        """element_redeclaration: REDECLARE EACH? FINAL? REPLACEABLE? type_prefix
-                                  type_specifier declaration comment?"""
+        """element_redeclaration: REDECLARE? EACH? FINAL? REPLACEABLE? type_prefix
+                                  type_specifier declaration comment? constraining_clause?"""
         each = any(isinstance(x, Token) and x.type == "EACH" for x in c)
         final = any(isinstance(x, Token) and x.type == "FINAL" for x in c)
+        replaceable = any(isinstance(x, Token) and x.type == "REPLACEABLE" for x in c)
+        constraint = None
+        if isinstance(c[-1], tuple) and isinstance(c[-1][0], ast.Constraint):
+            constraint = c[-1][0]
+            c = c[:-1]
         k = next(i for i, x in enumerate(c) if isinstance(x, _TypePrefix))
         tp, type_name, decl = c[k], c[k + 1], c[k + 2]
         comment = c[k + 3] if len(c) > k + 3 else _NO_COMMENT
         name_tok, dims, mod, last = decl
-        span = self._sp(c[0], c[k + 3] if len(c) > k + 3 else last)
+        span = self._sp(c[0], constraint if constraint is not None
+                        else c[k + 3] if len(c) > k + 3 else last)
         comp = ast.Component(
             name=name_tok.value, type_name=type_name, variability=tp.variability,
             causality=tp.causality, flow=tp.flow, stream=tp.stream, dims=dims,
             modification=mod, condition=None, description=comment.description,
             annotation=comment.annotation, protected=False, final=final, inner_outer=None,
-            span=span)
+            span=span, replaceable=replaceable, constrainedby=constraint)
         return ast.ModArg((comp.name,), mod, each, final, span, redeclare=comp)
 
     # B.2.6 equations --------------------------------------------------------
@@ -1010,6 +1104,32 @@ class _ToAst(Transformer):
         """simple_equation: simple_expression "=" expression comment?
         (the comment is accepted and ignored, as for every equation)"""
         return ast.SimpleEquation(c[0], c[1], self._sp(c[0], c[1]))
+
+    def tuple_equation(self, c):
+        """tuple_equation: LPAR output_item? (COMMA output_item?)+ RPAR "=" expression comment?
+        (MLS 8.3.1: the right side is a call of a function with several outputs)"""
+        k = next(i for i, x in enumerate(c) if isinstance(x, Token) and x.type == "RPAR")
+        targets: list = []
+        slot_open = True  # a comma (or the '(') was seen since the last item
+        for x in c[1:k]:
+            if isinstance(x, _Output):
+                targets.append(x.expr)
+                slot_open = False
+            else:
+                if slot_open:
+                    targets.append(None)
+                slot_open = True
+        if slot_open:
+            targets.append(None)
+        call = c[k + 1]
+        if not isinstance(call, ast.Call):
+            raise MdlcError("the right side of an equation `(a, b) = ...` must be a call of a "
+                            "function with several outputs", call.span)
+        return ast.TupleEquation(tuple(targets), call, self._sp(c[0], call))
+
+    def output_item(self, c):
+        """output_item: expression"""
+        return _Output(c[0], c[0].span)
 
     def call_equation(self, c):
         """call_equation: component_reference function_call_args comment?"""
@@ -1237,14 +1357,20 @@ class _ToAst(Transformer):
     def type_specifier(self, c):
         """type_specifier: name"""
         name: _Name = c[0]
-        return ast.NameRef(tuple(ast.NamePart(n) for n in name.parts), name.span)
+        return ast.NameRef(tuple(ast.NamePart(n) for n in name.parts), name.span,
+                           name.is_global)
 
     def name(self, c):
-        """name: IDENT ("." IDENT)*"""
+        """name: DOT? IDENT ("." IDENT)*"""
+        if c[0].type == "DOT":
+            return _Name(tuple(t.value for t in c[1:]), self._sp(c[0], c[-1]), True)
         return _Name(tuple(t.value for t in c), self._sp(c[0], c[-1]))
 
     def component_reference(self, c):
-        """component_reference: IDENT array_subscripts? ("." IDENT array_subscripts?)*"""
+        """component_reference: DOT? IDENT array_subscripts? ("." IDENT array_subscripts?)*"""
+        if c[0].type == "DOT":
+            ref = self.component_reference(c[1:])
+            return ast.NameRef(ref.parts, self._sp(c[0], c[-1]), is_global=True)
         if len(c) == 1:
             tok = c[0]
             return ast.NameRef((ast.NamePart(tok.value),), self._tok(tok))
@@ -1293,8 +1419,14 @@ class _ToAst(Transformer):
         return _Args((ast.ArrayComp(c[0], c[1], self._sp(c[0], c[1][-1])),), (), None)
 
     def named_argument(self, c):
-        """named_argument: IDENT "=" expression"""
+        """named_argument: IDENT "=" (expression | function_partial)"""
         return _Named(c[0].value, c[1], self._sp(c[0], c[1]))
+
+    def function_partial(self, c):
+        """function_partial: FUNCTION type_specifier "(" (named_argument ("," named_argument)*)?
+                             RPAR"""
+        named = tuple((x.name, x.value) for x in c[2:-1])
+        return ast.FunctionPartial(c[1], named, self._sp(c[0], c[-1]))
 
     def expression_list(self, c):
         """expression_list: expression ("," expression)*"""

@@ -107,3 +107,61 @@ def test_signal_connections_become_equations():
              "equation\n connect(k1.y, s.v);\nend M;")
     sig = [e for e in f.equations if e.kind == "signal"]
     assert [(e.lhs, e.rhs) for e in sig] == [(fx.Var("k1.y"), fx.Var("s.v"))]
+
+
+# ---------------------------------------------------------------- global names, imported constants
+
+_SHADOWED = """
+package Shadow
+  constant Real c = 2;
+  model Gain
+    parameter Real k = 3;
+  end Gain;
+  model M
+    model Gain  // shadows Shadow.Gain inside M
+      parameter Real k = 5;
+    end Gain;
+    constant Real c = 7;
+    .Shadow.Gain global;
+    Gain local;
+    parameter Real a = .Shadow.c;
+    parameter Real b = c;
+  end M;
+end Shadow;
+"""
+
+
+def test_a_leading_dot_looks_up_from_the_top_past_a_shadowing_class():
+    f = flat(_SHADOWED, "Shadow.M")
+    assert f.variables["global.k"].value == 3.0  # Shadow.Gain, not M.Gain
+    assert f.variables["local.k"].value == 5.0
+    assert f.variables["a"].value == 2.0 and f.variables["b"].value == 7.0
+
+
+def test_a_constant_imported_by_name_or_wildcard():
+    f = flat("package K\n  constant Real e = 2.5;\n  constant Real g = 4;\nend K;\n"
+             "model M\n  import K.e;\n  import G = K.g;\n"
+             "  parameter Real a = e;\n  parameter Real b = G;\n"
+             "  model Inner\n    import K.*;\n    parameter Real c = g * e;\n  end Inner;\n"
+             "  Inner i;\nend M;\n")
+    assert (f.variables["a"].value, f.variables["b"].value, f.variables["i.c"].value) == \
+        (2.5, 4.0, 10.0)
+
+
+@pytest.mark.parametrize("text, line, col, message", [
+    ("function f\n input Real x;\n output Real a;\n output Real b;\nalgorithm\n a := x;\n"
+     " b := x;\nend f;\nmodel M\n Real a, b;\nequation\n (a, b) = f(time);\nend M;\n",
+     12, 2, "several outputs"),
+    ("model B\n Real x;\nend B;\nmodel M\n model extends B\n end B;\n B b;\nend M;\n",
+     5, 2, "is not supported"),
+    ("function f\n input Real x;\n output Real y;\nalgorithm\n y := x;\nend f;\n"
+     "function g = der(f, x);\nmodel M\n Real y = g(time);\nend M;\n", 7, 18, "der(f, x)"),
+    ("function f\n input Real x;\n output Real y;\nalgorithm\n y := x;\nend f;\n"
+     "model M\n Real y = f(function f());\nend M;\n", 8, 13, "functions as arguments"),
+])
+def test_parsed_but_unsupported_constructs_are_positioned_errors(text, line, col, message):
+    with pytest.raises(MdlcError) as info:
+        flat(text)
+    d = info.value.diagnostics[0]
+    assert (d.span.file, d.span.line, d.span.col) == ("test.mdl", line, col)
+    assert message in d.message

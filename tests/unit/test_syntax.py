@@ -1094,3 +1094,164 @@ def test_roundtrip_stdlib_and_examples():
     assert files
     for f in files:
         roundtrip(f.read_text())
+
+
+# ---------------------------------------------------------------- the Modelica of real libraries
+# (MSL 4.0 and the compliance suite use these; MLS 3.5 appendix B gives the productions)
+
+
+def test_pure_impure_and_operator_class_prefixes():
+    sd = roundtrip("package P\n"
+                   "  pure function f\n    input Real x;\n    output Real y;\n"
+                   "  algorithm\n    y := x;\n  end f;\n"
+                   "  impure function g\n  end g;\n"
+                   "  operator record R\n"
+                   "    encapsulated operator 'constructor'\n"
+                   "      function fromReal\n      end fromReal;\n"
+                   "    end 'constructor';\n"
+                   "    encapsulated operator function '+'\n    end '+';\n"
+                   "  end R;\n"
+                   "end P;\n")
+    f, g, r = sd.classes[0].classes
+    assert (f.kind, f.purity, g.purity) == ("function", "pure", "impure")
+    assert (r.kind, r.kind_qualifier) == ("record", "operator")
+    ctor, plus = r.classes
+    assert (ctor.name, ctor.kind, ctor.kind_qualifier, ctor.encapsulated) == \
+        ("'constructor'", "operator", None, True)
+    assert (plus.name, plus.kind, plus.kind_qualifier) == ("'+'", "function", "operator")
+
+
+def test_leading_dot_names_are_global():
+    sd = roundtrip("model M\n"
+                   "  extends .Lib.Base;\n"
+                   "  parameter .Lib.Types.T k = .Lib.Types.T.a;\n"
+                   "equation\n"
+                   "  y = .sin(.Lib.c) + a.b;\n"
+                   "  .Lib.check(y);\n"
+                   "end M;\n")
+    m = sd.classes[0]
+    assert m.extends[0].base.is_global and m.extends[0].base.dotted == "Lib.Base"
+    k = m.components[0]
+    assert k.type_name.is_global and k.modification.binding.is_global
+    rhs = m.equations[0].rhs
+    assert rhs.left.func.is_global and rhs.left.func.dotted == "sin"
+    assert rhs.left.args[0].is_global and not rhs.right.is_global
+    assert m.equations[1].call.func.is_global
+
+
+def test_import_of_a_list_is_one_import_per_name():
+    m = model("import Lib.Sub.{A, b};\nimport Lib.Constants.pi;")
+    assert [(i.path, i.alias, i.wildcard) for i in m.imports] == [
+        (("Lib", "Sub", "A"), None, False), (("Lib", "Sub", "b"), None, False),
+        (("Lib", "Constants", "pi"), None, False)]
+
+
+def test_tuple_equations_with_skipped_outputs():
+    m = model("equation\n  (a, b) = f(x);\n  (a, , c[1]) = f(x);\n  (, b) = f(x);\n"
+              "  (a) = g(x);")
+    e1, e2, e3, e4 = m.equations
+    assert isinstance(e1, ast.TupleEquation) and [t.dotted for t in e1.targets] == ["a", "b"]
+    assert e2.targets[1] is None and e2.targets[2].parts[0].subscripts[0].value == 1
+    assert e3.targets[0] is None and e3.targets[1].dotted == "b"
+    assert e1.call.func.dotted == "f"
+    assert isinstance(e4, ast.SimpleEquation)  # a parenthesized name, not a tuple
+    roundtrip("model M\nequation\n  (a, , c) = f(x, y);\nend M;\n")
+
+
+def test_tuple_equation_needs_a_call_on_the_right():
+    line, col, msg = error("model M\nequation\n  (a, b) = x + 1;\nend M;\n")
+    assert (line, col) == (3, 12) and "call of a function with several outputs" in msg
+
+
+def test_enumeration_types():
+    sd = roundtrip('package P\n'
+                   '  type E = enumeration(one "the first", two, three) "three values";\n'
+                   '  type Open = enumeration(:);\n'
+                   'end P;\n')
+    e, open_ = sd.classes[0].classes
+    assert e.kind == "type" and e.description == "three values"
+    en = e.short.enumeration
+    assert [(lit.name, lit.description) for lit in en.literals] == \
+        [("one", "the first"), ("two", ""), ("three", "")]
+    assert not en.unspecified and open_.short.enumeration.unspecified
+    assert open_.short.enumeration.literals == ()
+
+
+def test_derivative_function_and_class_extends():
+    sd = roundtrip("package P\n"
+                   "  function dfdx = der(f, x, y) \"partial derivative\";\n"
+                   "  redeclare model extends Base(p(start = 1)) \"more\"\n"
+                   "    Real z;\n"
+                   "  end Base;\n"
+                   "end P;\n")
+    d, ext = sd.classes[0].classes
+    assert d.short.base.dotted == "f" and d.short.derivative_of == ("x", "y")
+    assert ext.class_extends and ext.name == "Base" and ext.description == "more"
+    assert ext.extends[0].base.dotted == "Base"
+    assert ext.extends[0].modification.arguments[0].name == ("p",)
+    assert [c.name for c in ext.components] == ["z"]
+
+
+def test_replaceable_and_constrainedby_in_modifications():
+    sd = roundtrip("model M\n"
+                   "  extends C(replaceable model X = B constrainedby P(k = 1), "
+                   "redeclare replaceable Real r constrainedby Real);\n"
+                   "  D d(redeclare each final model X = B constrainedby P);\n"
+                   "end M;\n")
+    m = sd.classes[0]
+    x, r = m.extends[0].modification.arguments
+    assert isinstance(x.redeclare, ast.ClassDef) and x.redeclare.replaceable
+    assert x.redeclare.constrainedby.base.dotted == "P"
+    assert isinstance(r.redeclare, ast.Component) and r.redeclare.replaceable
+    assert r.redeclare.constrainedby.base.dotted == "Real"
+    (dx,) = m.components[0].modification.arguments
+    assert dx.each and dx.final and dx.redeclare.constrainedby.base.dotted == "P"
+
+
+def test_function_partial_application_as_argument():
+    e = expr("integrate(function Sine(A = 2, w = time), 0, b = function f())")
+    assert isinstance(e.args[0], ast.FunctionPartial)
+    assert e.args[0].func.dotted == "Sine" and [n for n, _ in e.args[0].named_args] == ["A", "w"]
+    assert isinstance(e.named_args[0][1], ast.FunctionPartial)
+    roundtrip("model M\nequation\n  y = q(function S(A = 2), 0);\nend M;\n")
+
+
+def test_external_clauses_of_every_form():
+    sd = roundtrip('package P\n'
+                   '  function a\n    input Real x;\n    output Real y;\n'
+                   '  external "builtin" y = sin(x);\n  end a;\n'
+                   '  function b\n    input Real x;\n    output Real y;\n'
+                   '  external "C";\n  end b;\n'
+                   '  function c\n    input Real x;\n    output Real y;\n'
+                   '  external "C" c_impl(x, y) annotation(Library = "m");\n  end c;\n'
+                   '  function d\n  external;\n  end d;\n'
+                   'end P;\n')
+    a, b, c, d = sd.classes[0].classes
+    assert (a.external.language, a.external.output.dotted, a.external.function.dotted) == \
+        ("builtin", "y", "sin")
+    assert a.external.span.line == 5 and a.external.span.col == 3
+    assert b.external.function is None and b.external.span.end_col == 15
+    assert c.external.annotation is not None and len(c.external.args) == 2
+    assert (d.external.language, d.external.function) == ("C", None)
+
+
+def test_vendor_annotations_and_prefixes_anywhere():
+    m = model('  expandable connector Bus "a bus"\n  end Bus;\n'
+              '  inner outer Real s annotation(__Dymola_tag = true);\n'
+              '  stream Real h_outflow;\n'
+              '  Real x[3](each start = 0, each final fixed = true);\n'
+              '  Real c if false "conditional";\n'
+              'equation\n'
+              '  for i loop\n    connect(a[i], b[i]) annotation(Line(points = {{0, 0}}));\n'
+              '  end for;\n'
+              '  if c then\n    connect(a, b);\n  end if;\n'
+              'initial algorithm\n  x[end] := 1;\n'
+              'algorithm\n  while x[1] < 2 loop\n    break;\n  end while;\n  return;\n'
+              'annotation(experiment(StopTime = 1, __OpenModelica_simulationFlags(s = "dassl")),'
+              ' __Dymola_experimentSetupOutput);')
+    assert m.classes[0].kind_qualifier == "expandable"
+    s, h, x, c = m.components
+    assert s.inner_outer == "inner outer" and h.stream and c.condition is not None
+    assert x.modification.arguments[0].each
+    assert m.equations[0].indices[0].range is None
+    assert len(m.initial_algorithms) == 1 and len(m.algorithms) == 1

@@ -141,7 +141,13 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if sh.base.dotted in BUILTIN_TYPES:
                 exp.builtin = sh.base.dotted
             else:
-                base = self.lib.lookup(sh.base.dotted, cls.parent or self.lib.root, sh.base.span)
+                if sh.enumeration is not None:
+                    raise MdlcError("enumeration types are not supported yet", sh.base.span)
+                if sh.derivative_of:
+                    raise MdlcError("derivative functions `der(f, x)` (MLS 12.7.2) are not "
+                                    "supported", sh.base.span)
+                base = self.lib.lookup(sh.base.dotted, self._scope(sh.base, cls.parent),
+                                       sh.base.span)
                 b = self._expand_checked(base, sh.base.span)
                 exp.components, exp.equations = list(b.components), list(b.equations)
                 exp.initial_equations, exp.branches = list(b.initial_equations), list(b.branches)
@@ -159,8 +165,12 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             self.expanded[key] = exp
             return exp
         for defn in cls.defs:
+            if defn.class_extends:
+                raise MdlcError(f"'{defn.kind} extends {defn.name}' (MLS 7.3.4) is not supported",
+                                defn.span)
             for ext in defn.extends:
-                base = self.lib.lookup(ext.base.dotted, cls.parent or self.lib.root, ext.base.span)
+                base = self.lib.lookup(ext.base.dotted, self._scope(ext.base, cls.parent),
+                                       ext.base.span)
                 if base is cls:
                     raise MdlcError(f"class '{cls.qualified}' extends itself", ext.span)
                 b = self._expand_checked(base, ext.span)
@@ -191,6 +201,10 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         exp.index_by_name()
         self.expanded[key] = exp
         return exp
+
+    def _scope(self, ref: ast.NameRef, scope: ClassNode | None) -> ClassNode:
+        """Where a class name is looked up: a global name `.A.B` from the top."""
+        return self.lib.root if ref.is_global or scope is None else scope
 
     def _expand_checked(self, cls: ClassNode, span: Span) -> Expanded:
         exp = self.expand(cls)
@@ -305,7 +319,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if tname in BUILTIN_TYPES:
                 self.declared_types[key] = (None, None, tname)
             else:
-                cls = self.lib.lookup(tname, scope, decl.type_name.span)
+                cls = self.lib.lookup(tname, self._scope(decl.type_name, scope),
+                                      decl.type_name.span)
                 exp = self._expand_checked(cls, decl.type_name.span)
                 self.declared_types[key] = (cls, exp, exp.builtin)
         return self.declared_types[key]
@@ -340,7 +355,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 raise MdlcError(f"'{path}' is not replaceable (declare it 'replaceable' to "
                                 "allow a redeclaration)", outer.redeclare.span,
                                 notes=(f"declared at {decl.span}",))
-            default = self.lib.lookup(decl.type_name.dotted, scope, decl.type_name.span)
+            default = self.lib.lookup(decl.type_name.dotted, self._scope(decl.type_name, scope),
+                                      decl.type_name.span)
             new = self._redeclared_class(outer.redeclare, decl, scope, pctx, default, path)
             # MLS §7.3.2: the constraining clause's modifiers are kept, the
             # original declaration's own modifiers are not
@@ -364,7 +380,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 raise MdlcError(f"class '{local.qualified}' is not replaceable",
                                 class_redecl.redeclare.span)
         if decl.replaceable:
-            default = self.lib.lookup(decl.type_name.dotted, scope, decl.type_name.span)
+            default = self.lib.lookup(decl.type_name.dotted, self._scope(decl.type_name, scope),
+                                      decl.type_name.span)
             self.choices.append(ReplaceableChoice(path, default.qualified, default.qualified,
                                                   False, decl.span))
             if decl.constrainedby is not None:
@@ -668,6 +685,9 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             return [fx.Num(v) for v in self._range(node, ctx)]
         if isinstance(node, ast.StringLit):
             raise MdlcError("a string cannot be used in an equation", node.span)
+        if isinstance(node, ast.FunctionPartial):
+            raise MdlcError("functions as arguments (`function f(...)`, MLS 12.4.2) are not "
+                            "supported", node.span)
         raise MdlcError("this expression is not supported here", node.span)
 
     def _comprehension(self, node: ast.ArrayComp, ctx: Ctx) -> Value:
@@ -781,7 +801,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if len(vals) == 1:
                 return _map1(lambda e: fx.Call(name, (e,)), vals[0])
             return _map2(lambda x, y: fx.Call(name, (x, y)), vals[0], vals[1], node.span)
-        cls = self.lib.find(name, ctx.lexical)
+        cls = self.lib.find(name, self._scope(node.func, ctx.lexical))
         if cls is not None and cls.ast.kind == "function":
             return self._user_call(cls, node, ctx)
         raise MdlcError(f"unknown function '{name}'", node.func.span)
@@ -846,6 +866,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 raise MdlcError("'time' cannot be used in a function; pass it as an input",
                                 ref.span)
             return fx.TIME
+        if ref.is_global:  # `.A.b`: a constant of a class, never a component
+            return self._class_constant(ref, Ctx(None, self.lib.root))
         node = self.resolve(ref, ctx)
         if node is not _NOT_AN_INSTANCE:
             return self._node_value(node, ref)
@@ -929,7 +951,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         return node.var
 
     def _class_constant(self, ref: ast.NameRef, ctx: Ctx) -> Value:
-        """A reference such as `Constants.pi`: a constant declared in a class."""
+        """A reference such as `Constants.pi`: a constant declared in a class, or
+        `pi` after `import Modelica.Constants.pi` (or `.*`)."""
         parts = [p.ident for p in ref.parts]
         for split in range(len(parts) - 1, 0, -1):
             cls = self.lib.find(".".join(parts[:split]), ctx.lexical)
@@ -937,16 +960,43 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 continue
             if len(parts) - split != 1:
                 break
-            exp = self.expand(cls)
-            decl, _ = exp.by_name.get(parts[split], (None, None))
-            if decl is None or decl.variability != "constant" or decl.modification is None \
-                    or decl.modification.binding is None:
+            value = self._constant_of(cls, parts[split])
+            if value is None:
                 break
-            return self.flatten(decl.modification.binding, Ctx(None, cls))
+            return value
+        if len(parts) == 1:
+            value = self._imported_constant(parts[0], ctx.lexical)
+            if value is not None:
+                return value
         names = {c.name for c, _ in ctx.inst.expanded.components} if ctx.inst and \
             ctx.inst.expanded else set()
         raise MdlcError(f"unknown name '{ref.dotted}'", ref.span,
                         notes=_did_you_mean(parts[0], names | set(ctx.loop)))
+
+    def _constant_of(self, cls: ClassNode, name: str) -> Value | None:
+        exp = self.expand(cls)
+        decl, _ = exp.by_name.get(name, (None, None))
+        if decl is None or decl.variability != "constant" or decl.modification is None \
+                or decl.modification.binding is None:
+            return None
+        return self.flatten(decl.modification.binding, Ctx(None, cls))
+
+    def _imported_constant(self, name: str, scope: ClassNode | None) -> Value | None:
+        """`name` imported as a constant by an import clause of scope or an enclosing class."""
+        while scope is not None:
+            for imp in scope.imports:
+                if imp.wildcard:
+                    cls = self.lib.find(".".join(imp.path), self.lib.root)
+                    value = self._constant_of(cls, name) if cls is not None else None
+                elif (imp.alias or imp.path[-1]) == name and len(imp.path) > 1:
+                    cls = self.lib.find(".".join(imp.path[:-1]), self.lib.root)
+                    value = self._constant_of(cls, imp.path[-1]) if cls is not None else None
+                else:
+                    continue
+                if value is not None:
+                    return value
+            scope = scope.parent
+        return None
 
     # ------------------------------------------------------------ equations
 
@@ -1006,6 +1056,9 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if name in ("reinit", "terminate"):
                 raise MdlcError(f"{name}() may only be used inside a when-clause", eq.span)
             raise MdlcError(f"'{name}(...)' is not supported as an equation", eq.span)
+        elif isinstance(eq, ast.TupleEquation):
+            raise MdlcError("equations `(a, b) = f(x)` with several outputs of a function are "
+                            "not supported yet", eq.span)
         elif isinstance(eq, ast.WhenEquation):
             if kind == "initial":
                 raise MdlcError("a when-clause cannot be an initial equation; use "

@@ -119,7 +119,8 @@ class UserFunctions:
         for decl, scope in exp.components:
             tname = decl.type_name.dotted
             builtin = tname if tname in BUILTIN_TYPES else \
-                self._expand_checked(self.lib.lookup(tname, scope, decl.type_name.span),
+                self._expand_checked(self.lib.lookup(tname, self._scope(decl.type_name, scope),
+                                                     decl.type_name.span),
                                      decl.type_name.span).builtin
             if builtin not in ("Real", "Integer", "Boolean"):
                 raise MdlcError(f"'{decl.name}': the variables of a function must be Real, "

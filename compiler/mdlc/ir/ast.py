@@ -50,6 +50,7 @@ class NameRef:
 
     parts: tuple[NamePart, ...]
     span: Span
+    is_global: bool = False  # written with a leading '.': looked up from the top (MLS 5.3.3)
 
     @property
     def dotted(self) -> str:  # the name without subscripts, 'a.b.c'
@@ -134,8 +135,15 @@ class IfExpr:  # if c1 then e1 elseif c2 then e2 else e3
     span: Span
 
 
+@dataclass(frozen=True, slots=True)
+class FunctionPartial:  # `function f(k = 2)` passed as an argument (MLS 12.4.2.1)
+    func: NameRef
+    named_args: tuple[tuple[str, "Expr"], ...]
+    span: Span
+
+
 Expr = Union[Number, StringLit, BoolLit, NameRef, Colon, EndMarker, Unary, Binary, Call,
-             ArrayLit, ArrayComp, MatrixLit, Range, IfExpr]
+             ArrayLit, ArrayComp, MatrixLit, Range, IfExpr, FunctionPartial]
 
 # ---------------------------------------------------------------- modifications
 
@@ -257,13 +265,20 @@ class WhenEquation:  # when c then ... elsewhen c2 then ... end when
 
 
 @dataclass(frozen=True, slots=True)
+class TupleEquation:  # (a, , c) = f(x): the outputs of one call; an empty slot is None
+    targets: tuple[Expr | None, ...]
+    call: Call
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
 class CallEquation:  # assert(...), reinit(...), terminate(...) as a statement
     call: Call
     span: Span
 
 
 Equation = Union[SimpleEquation, ConnectEquation, ForEquation, IfEquation, WhenEquation,
-                 CallEquation]
+                 CallEquation, TupleEquation]
 
 # ---------------------------------------------------------------- statements (algorithm sections)
 
@@ -382,12 +397,33 @@ class ShortClass:
     modification: Modification | None
     variability: str | None  # prefixes allowed in a short definition
     causality: str | None
+    enumeration: "Enumeration | None" = None  # `type E = enumeration(a, b)`: base is 'enumeration'
+    # `function df = der(f, x, y)`: base is f, derivative_of the inputs ('x', 'y')
+    derivative_of: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True, slots=True)
+class EnumLiteral:
+    name: str
+    description: str
+    span: Span
+
+
+@dataclass(frozen=True, slots=True)
+class Enumeration:
+    """The literals of `enumeration(a "doc", b)`; `enumeration(:)` is unspecified."""
+
+    literals: tuple[EnumLiteral, ...]
+    unspecified: bool
+    span: Span
 
 
 @dataclass(frozen=True, slots=True)
 class ClassDef:
     name: str
-    kind: str  # 'model' | 'block' | 'connector' | 'package' | 'type' | 'record' | 'function' | 'class'
+    # 'model' | 'block' | 'connector' | 'package' | 'type' | 'record' | 'function' | 'class'
+    # | 'operator'
+    kind: str
     partial: bool
     encapsulated: bool
     description: str
@@ -409,6 +445,9 @@ class ClassDef:
     algorithms: tuple[Algorithm, ...] = ()
     initial_algorithms: tuple[Algorithm, ...] = ()
     external: ExternalClause | None = None  # functions only
+    purity: str | None = None  # 'pure' | 'impure' (functions) as written
+    # `model extends Base(mods) ... end Base` (MLS 7.3.4): extends[0] is the inherited Base
+    class_extends: bool = False
 
 
 @dataclass(frozen=True, slots=True)

@@ -73,7 +73,7 @@ def format_name(n: ast.NameRef) -> str:
             out.append(f"{p.ident}[{', '.join(format_expr(s) for s in p.subscripts)}]")
         else:
             out.append(p.ident)
-    return ".".join(out)
+    return ("." if n.is_global else "") + ".".join(out)
 
 
 def _number(n: ast.Number) -> str:
@@ -141,6 +141,9 @@ def _expr(e: ast.Expr) -> str:
                        f"{format_expr(value)}")
         out.append(f"else {format_expr(e.else_value)}")
         return " ".join(out)
+    if isinstance(e, ast.FunctionPartial):
+        args = ", ".join(f"{name} = {format_expr(value)}" for name, value in e.named_args)
+        return f"function {format_name(e.func)}({args})"
     raise TypeError(f"not an expression: {e!r}")
 
 
@@ -174,15 +177,16 @@ def format_modification(m: ast.Modification) -> str:
 
 def _mod_arg(a: ast.ModArg) -> str:
     prefix = ("each " if a.each else "") + ("final " if a.final else "")
-    if isinstance(a.redeclare, ast.ClassDef):
+    if isinstance(a.redeclare, ast.ClassDef):  # (its header writes 'replaceable')
         return "redeclare " + prefix + _class(a.redeclare, 0)[0].rstrip(";")
     if isinstance(a.redeclare, ast.Component):
         c = a.redeclare
-        words = [w for w in (c.variability, c.causality) if w] + [format_name(c.type_name)]
+        words = (["replaceable"] if c.replaceable else []) + \
+            [w for w in (c.variability, c.causality) if w] + [format_name(c.type_name)]
         text = f"redeclare {prefix}{' '.join(words)} {c.name}{_dims(c.dims)}"
         if c.modification is not None:
             text += format_modification(c.modification)
-        return text + _description(c.description)
+        return text + _description(c.description) + _constraint(c.constrainedby)
     text = prefix + ".".join(a.name)
     if a.modification is not None:
         text += format_modification(a.modification)
@@ -213,6 +217,9 @@ def _equation(eq: ast.Equation, indent: int) -> list[str]:
         return [f"{ind}connect({format_name(eq.a)}, {format_name(eq.b)});"]
     if isinstance(eq, ast.CallEquation):
         return [f"{ind}{format_name(eq.call.func)}{_call_args(eq.call)};"]
+    if isinstance(eq, ast.TupleEquation):
+        targets = ", ".join("" if t is None else format_expr(t) for t in eq.targets)
+        return [f"{ind}({targets}) = {format_expr(eq.call)};"]
     if isinstance(eq, ast.ForEquation):
         return ([f"{ind}for {_indices(eq.indices)} loop"] + _equations(eq.body, indent + 1)
                 + [f"{ind}end for;"])
@@ -367,9 +374,11 @@ def _class_header(c: ast.ClassDef) -> str:
         words.append("encapsulated")
     if c.partial:
         words.append("partial")
+    if c.purity:
+        words.append(c.purity)
     if c.kind_qualifier:
         words.append(c.kind_qualifier)
-    words += [c.kind, c.name]
+    words += [c.kind, ("extends " if c.class_extends else "") + c.name]
     return " ".join(words)
 
 
@@ -380,6 +389,17 @@ def format_class(c: ast.ClassDef, indent: int = 0) -> str:
 def _class(c: ast.ClassDef, indent: int) -> list[str]:
     ind = _INDENT * indent
     inner = _INDENT * (indent + 1)
+    if c.short is not None and c.short.enumeration is not None:
+        en = c.short.enumeration
+        literals = ":" if en.unspecified else ", ".join(
+            lit.name + _description(lit.description) for lit in en.literals)
+        return [f"{ind}{_class_header(c)} = enumeration({literals})"
+                f"{_description(c.description)}{_annotation(c.annotation)};"]
+    if c.short is not None and c.short.derivative_of:
+        s = c.short
+        return [f"{ind}{_class_header(c)} = der({format_name(s.base)}, "
+                f"{', '.join(s.derivative_of)}){_description(c.description)}"
+                f"{_annotation(c.annotation)};"]
     if c.short is not None:
         s = c.short
         words = [w for w in (s.variability, s.causality) if w] + [format_name(s.base)]
@@ -388,9 +408,15 @@ def _class(c: ast.ClassDef, indent: int) -> list[str]:
             text += format_modification(s.modification)
         text += _constraint(c.constrainedby)
         return [f"{text}{_description(c.description)}{_annotation(c.annotation)};"]
-    out = [f"{ind}{_class_header(c)}{_description(c.description)}"]
+    extends = c.extends
+    header = _class_header(c)
+    if c.class_extends:  # `model extends Base(mods)`: the first extends is Base's
+        if extends[0].modification is not None:
+            header += format_modification(extends[0].modification)
+        extends = extends[1:]
+    out = [f"{ind}{header}{_description(c.description)}"]
     out += [inner + _import(i) for i in c.imports]
-    out += [inner + _extends(e) for e in c.extends]
+    out += [inner + _extends(e) for e in extends]
     for nested in c.classes:
         out += _class(nested, indent + 1)
     protected = False
@@ -418,7 +444,7 @@ def _class(c: ast.ClassDef, indent: int) -> list[str]:
         out.append(_external(c.external, indent))
     if c.annotation is not None:
         out.append(f"{inner}{_annotation(c.annotation).lstrip()};")
-    out.append(f"{ind}end {c.name};")
+    out.append(f"{ind}end {c.name}{_constraint(c.constrainedby)};")
     return out
 
 
