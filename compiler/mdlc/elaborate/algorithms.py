@@ -188,7 +188,7 @@ class Algorithms:
             run.in_loop = outer
             return
         it = item.indices[k]
-        for value in self._iter_values(it, ctx):
+        for value in self._iter_values(it, ctx, item.body):
             self._run_for(item, k + 1, ctx.with_loop(it.name, value), run)
 
     def _run_if(self, item, ctx: Ctx, run: "_Run") -> None:

@@ -27,6 +27,7 @@ from ..ir.source import MdlcError, Span
 from ..library import BUILTIN_TYPES, ClassNode, Library
 from .algorithms import Algorithms
 from .connections import Connections, multibody_marker
+from .enumerations import _RELATIONAL, Enumerations
 from .instances import (_NO_MOD, _NOT_AN_INSTANCE, ArrayInst, Ctx, Expanded, Inst, Mod, Node,
                         Redeclare, _containers, _merge, _mod_from_ast)
 from .user_functions import UserFunctions, _Signature
@@ -42,7 +43,7 @@ _EVENT_CALLS = ("pre", "edge", "change", "sample", "initial", "terminal", "noEve
 _VARIABLE_FIELDS = tuple(f.name for f in dataclasses.fields(FlatVariable))[1:]  # after name
 
 
-class Elaborator(UserFunctions, Algorithms, Connections):
+class Elaborator(UserFunctions, Algorithms, Connections, Enumerations):
     """ir.ast classes of a Library -> one FlatModel; run() is called once."""
 
     def __init__(self, library: Library) -> None:
@@ -80,6 +81,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         self.functions: dict[str, ff.FlatFunction] = {}
         self.functions_pending: set[str] = set()  # being elaborated (recursion check)
         self.signatures: dict[str, _Signature] = {}
+        self.builtin_enums: dict[str, ClassNode] = {}  # StateSelect, AssertionLevel
 
     # ------------------------------------------------------------ driver
 
@@ -138,11 +140,11 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         exp = Expanded([], [], [], [], [], cd.kind, None, [], (None, None), [])
         if cd.short is not None:
             sh = cd.short
-            if sh.base.dotted in BUILTIN_TYPES:
+            if sh.enumeration is not None:
+                self._expand_enumeration(exp, sh.enumeration, cls)
+            elif sh.base.dotted in BUILTIN_TYPES:
                 exp.builtin = sh.base.dotted
             else:
-                if sh.enumeration is not None:
-                    raise MdlcError("enumeration types are not supported yet", sh.base.span)
                 if sh.derivative_of:
                     raise MdlcError("derivative functions `der(f, x)` (MLS 12.7.2) are not "
                                     "supported", sh.base.span)
@@ -156,6 +158,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 exp.extends_mods, exp.builtin = list(b.extends_mods), b.builtin
                 exp.short_mods, exp.short_prefixes = list(b.short_mods), b.short_prefixes
                 exp.dims = list(b.dims)
+                exp.enumeration, exp.enum_class = b.enumeration, b.enum_class
+                exp.enum_unspecified = b.enum_unspecified
             if sh.modification is not None:
                 exp.short_mods.append((sh.modification, cls.parent or self.lib.root))
             exp.short_prefixes = (sh.variability or exp.short_prefixes[0],
@@ -486,6 +490,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             causality=causality or "local", type=kind, span=decl.span,
             description=decl.description)
         if attrs.has_binding:
+            if attrs.binding is not None and attrs.ctx is not None:
+                self._check_binding_type(inst, attrs.binding, attrs.ctx)
             var.binding = self._scalar(self._mod_value(attrs), attrs.span or decl.span)
         for name in ("start", "nominal", "min", "max", "fixed", "unit"):
             sub = attrs.sub.get(name)
@@ -637,6 +643,10 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         return value
 
     def _structural_int(self, node: ast.Expr, ctx: Ctx) -> int:
+        if isinstance(node, ast.NameRef):
+            size = self._type_size(node, ctx)  # `Real x[E]`: E's literals index it
+            if size is not None:
+                return size
         value = self._structural_number(node, ctx)
         if value != int(value) or value < 0:
             raise MdlcError(f"an array size must be a non-negative integer, got {value:g}",
@@ -655,6 +665,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         if isinstance(node, ast.Number):
             return fx.Num(float(node.value))
         if isinstance(node, ast.Binary):
+            if node.op in _RELATIONAL:
+                self._check_comparison(node, ctx)
             return self._binary(node, self.flatten(node.left, ctx),
                                 self.flatten(node.right, ctx))
         if isinstance(node, ast.Call):
@@ -695,17 +707,49 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if k == len(node.iterators):
                 return self.flatten(node.element, c)
             it = node.iterators[k]
-            values = self._iter_values(it, c)
+            values = self._iter_values(it, c, node.element)
             return [build(k + 1, c.with_loop(it.name, v)) for v in values]
         return build(0, ctx)
 
-    def _iter_values(self, it: ast.ForIndex, ctx: Ctx) -> list[float]:
+    def _iter_values(self, it: ast.ForIndex, ctx: Ctx, body=None) -> list[float]:
+        """The values of a for-index; `body` (what the loop covers) gives the
+        range of `for i loop` from the subscripts that i indexes (MLS 11.1.2.1)."""
         if it.range is None:
-            raise MdlcError(f"for-index '{it.name}' needs a range ('in 1:N')", it.span)
+            if body is None:
+                raise MdlcError(f"for-index '{it.name}' needs a range ('in 1:N')", it.span)
+            return [float(k) for k in range(1, self._implicit_range(it, body, ctx) + 1)]
         if isinstance(it.range, ast.Range):
             return self._range(it.range, ctx)
+        if isinstance(it.range, ast.NameRef):
+            if it.range.dotted == "Boolean" and self._type_size(it.range, ctx) == 2:
+                return [0.0, 1.0]  # false, true
+            size = self._type_size(it.range, ctx)  # `for e in E`: E's literals in order
+            if size is not None:
+                return [float(k) for k in range(1, size + 1)]
         val = self.flatten(it.range, ctx)
         return [self._structural_value(e, it.span) for e in _flat_list(val)]
+
+    def _implicit_range(self, it: ast.ForIndex, body, ctx: Ctx) -> int:
+        """The size of every array dimension that `it` subscripts in body; they must agree."""
+        sizes: list[tuple[int, ast.NameRef]] = []
+        for ref, part, k in _subscript_uses(body, it.name):
+            # x[a, i].y -> x[:, :]: the dimension i indexes is the shape's entry `k`
+            parts = list(ref.parts[:part + 1])
+            before = sum(len(p.subscripts) for p in parts[:-1]) + k
+            parts = [ast.NamePart(p.ident, tuple(ast.Colon(ref.span) for _ in p.subscripts))
+                     for p in parts]
+            shape = _shape(self.flatten(ast.NameRef(tuple(parts), ref.span, ref.is_global),
+                                        ctx))
+            sizes.append((shape[before], ref))
+        if not sizes:
+            raise MdlcError(f"for-index '{it.name}' has no range and indexes no array, so its "
+                            "range cannot be deduced ('in 1:N')", it.span)
+        for n, ref in sizes[1:]:
+            if n != sizes[0][0]:
+                raise MdlcError(f"for-index '{it.name}' has no range and indexes arrays of "
+                                f"different sizes ({sizes[0][1].dotted}: {sizes[0][0]}, "
+                                f"{ref.dotted}: {n})", it.span)
+        return sizes[0][0]
 
     def _structural_value(self, e: fx.Expr, span: Span) -> float:
         value = self.eval_number(e, span)
@@ -801,9 +845,12 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if len(vals) == 1:
                 return _map1(lambda e: fx.Call(name, (e,)), vals[0])
             return _map2(lambda x, y: fx.Call(name, (x, y)), vals[0], vals[1], node.span)
-        cls = self.lib.find(name, self._scope(node.func, ctx.lexical))
+        cls = self._find_class(name, self._scope(node.func, ctx.lexical))
         if cls is not None and cls.ast.kind == "function":
             return self._user_call(cls, node, ctx)
+        enum = self._enumeration(cls)
+        if enum is not None:  # E(i)
+            return self._enum_conversion(enum, node, f(args[0]) if args else fx.ZERO)
         raise MdlcError(f"unknown function '{name}'", node.func.span)
 
     def _event_call(self, node: ast.Call, ctx: Ctx) -> Value:
@@ -955,11 +1002,14 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         `pi` after `import Modelica.Constants.pi` (or `.*`)."""
         parts = [p.ident for p in ref.parts]
         for split in range(len(parts) - 1, 0, -1):
-            cls = self.lib.find(".".join(parts[:split]), ctx.lexical)
+            cls = self._find_class(".".join(parts[:split]), ctx.lexical)
             if cls is None:
                 continue
             if len(parts) - split != 1:
                 break
+            enum = self._enumeration(cls)
+            if enum is not None:
+                return self._enum_literal(enum, parts[split], ref.span)
             value = self._constant_of(cls, parts[split])
             if value is None:
                 break
@@ -1075,7 +1125,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 self._equation(body, ctx, origin, out, kind)
             return
         it = eq.indices[k]
-        for value in self._iter_values(it, ctx):
+        for value in self._iter_values(it, ctx, eq.body):
             self._for(eq, k + 1, ctx.with_loop(it.name, value), origin, out, kind)
 
     def _if_equation(self, eq: ast.IfEquation, ctx: Ctx, origin: str,
@@ -1142,6 +1192,28 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             raise MdlcError(f"experiment StopTime ({stop:g}) must be after StartTime "
                             f"({start:g})", ann.span if ann else None)
         return Experiment(start, stop, values.get("Interval"), values.get("Tolerance", 1e-6))
+
+
+def _subscript_uses(node, name: str):
+    """(reference, part index, subscript index) of every `x[.., name, ..]` in node
+    (an AST node or a tuple of them), where a subscript is the bare name."""
+    if isinstance(node, tuple):
+        for x in node:
+            yield from _subscript_uses(x, name)
+        return
+    if isinstance(node, ast.NameRef):
+        for p, part in enumerate(node.parts):
+            for k, sub in enumerate(part.subscripts):
+                if isinstance(sub, ast.NameRef) and len(sub.parts) == 1 and \
+                        sub.parts[0].ident == name and not sub.parts[0].subscripts:
+                    yield node, p, k
+                else:
+                    yield from _subscript_uses(sub, name)
+        return
+    if dataclasses.is_dataclass(node) and not isinstance(node, type):
+        for f in dataclasses.fields(node):
+            if f.name != "span":
+                yield from _subscript_uses(getattr(node, f.name), name)
 
 
 def _modified(parent_mod: Mod, decl: ast.Component) -> bool:

@@ -147,6 +147,10 @@ class Expanded:
     # the short definitions' modifiers merged (`type Voltage = Real(unit = "V")`): they
     # are evaluated without an instance, so every variable of the type shares them
     type_attributes: Mod | None = None
+    # an enumeration type (builtin 'Integer'): its literals, the class that defines them
+    enumeration: tuple[str, ...] | None = None
+    enum_class: ClassNode | None = None
+    enum_unspecified: bool = False  # enumeration(:)
 
     def index_by_name(self) -> None:
         for decl, scope in self.components:
