@@ -26,6 +26,7 @@ from ..ir.flat import (Connection, Domain, Edge, Experiment, FlatEquation, FlatM
 from ..ir.source import MdlcError, Span
 from ..library import BUILTIN_TYPES, ClassNode, Library
 from .algorithms import Algorithms
+from .builtins import _NOT_SUPPORTED, ARRAY_BUILTINS, Builtins, matrix_literal
 from .connections import Connections, multibody_marker
 from .enumerations import _RELATIONAL, Enumerations
 from .instances import (_NO_MOD, _NOT_AN_INSTANCE, ArrayInst, Ctx, Expanded, Inst, Mod, Node,
@@ -43,7 +44,7 @@ _EVENT_CALLS = ("pre", "edge", "change", "sample", "initial", "terminal", "noEve
 _VARIABLE_FIELDS = tuple(f.name for f in dataclasses.fields(FlatVariable))[1:]  # after name
 
 
-class Elaborator(UserFunctions, Algorithms, Connections, Enumerations):
+class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins):
     """ir.ast classes of a Library -> one FlatModel; run() is called once."""
 
     def __init__(self, library: Library) -> None:
@@ -690,13 +691,20 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations):
         if isinstance(node, ast.ArrayLit):
             return [f(e) for e in node.elements]
         if isinstance(node, ast.MatrixLit):
-            return [[self._scalar(f(e), e.span) for e in row] for row in node.rows]
+            rows = [[f(e) for e in row] for row in node.rows]
+            if any(isinstance(v, list) for row in rows for v in row):
+                return matrix_literal(rows, node)  # [A, B; C, D] of arrays
+            if len({len(row) for row in rows}) > 1:
+                raise MdlcError("the rows of this matrix have different lengths", node.span)
+            return rows
         if isinstance(node, ast.ArrayComp):
             return self._comprehension(node, ctx)
         if isinstance(node, ast.Range):
             return [fx.Num(v) for v in self._range(node, ctx)]
         if isinstance(node, ast.StringLit):
             raise MdlcError("a string cannot be used in an equation", node.span)
+        if isinstance(node, ast.EndMarker) and _END in ctx.loop:
+            return fx.Num(ctx.loop[_END])
         if isinstance(node, ast.FunctionPartial):
             raise MdlcError("functions as arguments (`function f(...)`, MLS 12.4.2) are not "
                             "supported", node.span)
@@ -797,8 +805,9 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations):
         if name == "der":
             self._nargs(node, 1)
             return _map1(_der, f(args[0]))
-        if name in ("smooth", "homotopy"):
-            return f(args[-1] if name == "smooth" else args[0])
+        if name == "smooth":  # smooth(p, e) is e, with a promise of p continuous derivatives
+            self._nargs(node, 2)
+            return f(args[1])
         if name in _EVENT_CALLS:
             return self._event_call(node, ctx)
         if name == "size":
@@ -827,8 +836,8 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations):
         if name in ("zeros", "ones", "fill"):
             value = fx.Num(0.0 if name == "zeros" else 1.0)
             dims_args = args
-            if name == "fill":
-                value, dims_args = self._scalar(f(args[0]), args[0].span), args[1:]
+            if name == "fill":  # fill(s, n1, n2, ...): s may be an array
+                value, dims_args = f(args[0]), args[1:]
             dims = [self._structural_int(d, ctx) for d in dims_args]
             return _filled(value, dims)
         if name in ("integer", "Integer"):
@@ -845,9 +854,13 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations):
             if len(vals) == 1:
                 return _map1(lambda e: fx.Call(name, (e,)), vals[0])
             return _map2(lambda x, y: fx.Call(name, (x, y)), vals[0], vals[1], node.span)
+        if name in ARRAY_BUILTINS and not node.func.is_global:
+            return self._array_builtin(node, ctx)
         cls = self._find_class(name, self._scope(node.func, ctx.lexical))
         if cls is not None and cls.ast.kind == "function":
             return self._user_call(cls, node, ctx)
+        if name in _NOT_SUPPORTED:
+            self._unsupported_builtin(node)
         enum = self._enumeration(cls)
         if enum is not None:  # E(i)
             return self._enum_conversion(enum, node, f(args[0]) if args else fx.ZERO)
@@ -967,6 +980,8 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations):
             raise MdlcError(f"'{ref.dotted}' is not an array", ref.span)
         if isinstance(sub, ast.Colon):
             return list(elements)
+        if not isinstance(sub, (ast.Number, ast.NameRef)) and _has_end(sub):
+            ctx = ctx.with_loop(_END, float(len(elements)))  # `end`: this dimension's size
         val = self.flatten(sub, ctx)
         if isinstance(val, fx.Num) and 1 <= val.value <= len(elements) \
                 and val.value == int(val.value):
@@ -1192,6 +1207,23 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations):
             raise MdlcError(f"experiment StopTime ({stop:g}) must be after StartTime "
                             f"({start:g})", ann.span if ann else None)
         return Experiment(start, stop, values.get("Interval"), values.get("Tolerance", 1e-6))
+
+
+_END = "\0end"  # the key of `end`'s value among the loop indices of a Ctx
+
+
+def _has_end(node) -> bool:
+    """Does a subscript use `end` (of its own array: not inside a nested subscript)?"""
+    if isinstance(node, ast.EndMarker):
+        return True
+    if isinstance(node, ast.NameRef):
+        return False
+    if isinstance(node, tuple):
+        return any(_has_end(x) for x in node)
+    if dataclasses.is_dataclass(node) and not isinstance(node, type):
+        return any(_has_end(getattr(node, f.name)) for f in dataclasses.fields(node)
+                   if f.name != "span")
+    return False
 
 
 def _subscript_uses(node, name: str):

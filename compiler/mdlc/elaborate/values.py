@@ -114,9 +114,9 @@ def _flat_list(v: Value) -> list[fx.Expr]:
     return out
 
 
-def _filled(value: fx.Expr, dims: list[int]) -> Value:
+def _filled(value: Value, dims: list[int]) -> Value:
     if not dims:
-        return value
+        return _map1(lambda e: e, value) if isinstance(value, list) else value  # a copy
     return [_filled(value, dims[1:]) for _ in range(dims[0])]
 
 
