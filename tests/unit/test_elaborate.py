@@ -150,8 +150,8 @@ def test_a_constant_imported_by_name_or_wildcard():
 
 @pytest.mark.parametrize("text, line, col, message", [
     ("function f\n input Real x;\n output Real a;\n output Real b;\nalgorithm\n a := x;\n"
-     " b := x;\nend f;\nmodel M\n Real a, b;\nequation\n (a, b) = f(time);\nend M;\n",
-     12, 2, "several outputs"),
+     " b := x;\nend f;\nmodel M\n Real a, b, c;\nequation\n (a, b, c) = f(time);\nend M;\n",
+     12, 14, "has 2 output(s), not 3"),
     ("model B\n Real x;\nend B;\nmodel M\n model extends B\n end B;\n B b;\nend M;\n",
      5, 2, "is not supported"),
     ("function f\n input Real x;\n output Real y;\nalgorithm\n y := x;\nend f;\n"

@@ -28,6 +28,7 @@ from ..ir.events import Assertion, WhenAction, WhenBranch, WhenClause
 from ..ir.flat import FlatEquation
 from ..ir.source import MdlcError, Span
 from .instances import Ctx
+from .user_functions import _Computed
 from .values import _PARAMETRIC, _and, _flat_list, _is_parametric, _pairs
 
 
@@ -126,9 +127,11 @@ class Algorithms:
         elif isinstance(item, (ast.BreakStatement, ast.ReturnStatement)):
             word = "break" if isinstance(item, ast.BreakStatement) else "return"
             raise MdlcError(f"'{word}' is only supported in functions", item.span)
-        elif isinstance(item, ast.TupleAssignStatement):
-            raise MdlcError("assigning several outputs of a function `(a, b) := f(x)` is "
-                            "only supported in functions", item.span)
+        elif isinstance(item, (ast.TupleAssignStatement, ast.TupleEquation)):
+            values = self._tuple_call(item.call, len(item.targets), ctx)
+            for target, value in zip(item.targets, values):
+                if target is not None:
+                    self._run_assign(target, _Computed(value), ctx, run, item.span)
         elif isinstance(item, ast.ConnectEquation):
             raise MdlcError("connect() cannot be used inside a when-clause", item.span)
         else:

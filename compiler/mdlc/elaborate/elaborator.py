@@ -31,7 +31,7 @@ from .connections import Connections, multibody_marker
 from .enumerations import _RELATIONAL, Enumerations
 from .instances import (_NO_MOD, _NOT_AN_INSTANCE, ArrayInst, Ctx, Expanded, Inst, Mod, Node,
                         Redeclare, _containers, _merge, _mod_from_ast)
-from .user_functions import UserFunctions, _Signature
+from .user_functions import UserFunctions, _Computed, _Signature
 from .values import (_INTEGER_DIVISION, _PARAMETRIC, Value, _and, _arith, _der, _did_you_mean,
                      _filled, _flat_list, _is_parametric, _map1, _map2, _matmul, _pairs,
                      _shape)
@@ -701,6 +701,8 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
             return self._comprehension(node, ctx)
         if isinstance(node, ast.Range):
             return [fx.Num(v) for v in self._range(node, ctx)]
+        if isinstance(node, _Computed):
+            return node.value
         if isinstance(node, ast.StringLit):
             raise MdlcError("a string cannot be used in an equation", node.span)
         if isinstance(node, ast.EndMarker) and _END in ctx.loop:
@@ -1121,9 +1123,12 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
             if name in ("reinit", "terminate"):
                 raise MdlcError(f"{name}() may only be used inside a when-clause", eq.span)
             raise MdlcError(f"'{name}(...)' is not supported as an equation", eq.span)
-        elif isinstance(eq, ast.TupleEquation):
-            raise MdlcError("equations `(a, b) = f(x)` with several outputs of a function are "
-                            "not supported yet", eq.span)
+        elif isinstance(eq, ast.TupleEquation):  # (a, , c) = f(x): one equation per output
+            values = self._tuple_call(eq.call, len(eq.targets), ctx)
+            for target, value in zip(eq.targets, values):
+                if target is not None:
+                    lhs = self._scalar(self.flatten(target, ctx), target.span)
+                    out.append(FlatEquation(lhs, value, origin, eq.span, kind))
         elif isinstance(eq, ast.WhenEquation):
             if kind == "initial":
                 raise MdlcError("a when-clause cannot be an initial equation; use "

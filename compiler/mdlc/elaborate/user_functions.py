@@ -19,6 +19,7 @@ interprets the FlatFunction at compile time. A recursive function is an error.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -93,6 +94,35 @@ class UserFunctions:
             raise MdlcError(f"function '{cls.qualified}' returns an array; array outputs are "
                             "not supported", node.span)
         return fx.Call(cls.qualified, tuple(values[p.name] for p in fn.inputs))
+
+    def _tuple_call(self, call: ast.Call, n_targets: int, ctx: Ctx) -> list[fx.Expr]:
+        """`(a, b, c) = f(x)`: the value of each of f's first n_targets outputs, as calls
+        of f (its first output) and of variants of f that return output k instead
+        (named 'f/k': the same algorithm with its outputs reordered)."""
+        cls = self.lib.find(call.func.dotted, self._scope(call.func, ctx.lexical))
+        if cls is None or cls.ast.kind != "function":
+            raise MdlcError(f"'{call.func.dotted}' is not a function; `(a, b) = f(x)` needs a "
+                            "function with several outputs", call.func.span)
+        first = self._user_call(cls, call, ctx)
+        assert isinstance(first, fx.Call)
+        sig, fn = self.signatures[cls.qualified], self.functions[cls.qualified]
+        if n_targets > len(sig.outputs):
+            raise MdlcError(f"function '{cls.qualified}' has {len(sig.outputs)} output(s), not "
+                            f"{n_targets}", call.span)
+        if any(g.dims for g in sig.outputs[:n_targets]):
+            raise MdlcError(f"function '{cls.qualified}' returns an array; array outputs are "
+                            "not supported", call.span)
+        values = [first]
+        for k in range(1, n_targets):
+            name = f"{cls.qualified}/{k + 1}"
+            if name not in self.functions:
+                if fn.external is not None:
+                    raise MdlcError(f"external function '{cls.qualified}': only its first "
+                                    "output can be used", call.span)
+                outputs = (fn.outputs[k],) + fn.outputs[:k] + fn.outputs[k + 1:]
+                self.functions[name] = dataclasses.replace(fn, name=name, outputs=outputs)
+            values.append(fx.Call(name, first.args))
+        return values
 
     def _function(self, cls: ClassNode, span: Span) -> "_Signature":
         q = cls.qualified
@@ -233,8 +263,13 @@ class UserFunctions:
         if isinstance(st, ast.WhenStatement):
             raise MdlcError("a when-statement cannot be used in a function", st.span)
         if isinstance(st, ast.TupleAssignStatement):
-            raise MdlcError("`(a, b) := f(x)` is not supported yet; call the function once per "
-                            "output", st.span)
+            out = []
+            values = self._tuple_call(st.call, len(st.targets), ctx)
+            for target, v in zip(st.targets, values):
+                if target is not None:
+                    out += self._fstatement(ast.AssignStatement(target, _Computed(v), st.span),
+                                            ctx, fs)
+            return out
         raise MdlcError("this statement is not supported in a function",
                         getattr(st, "span", None))
 
@@ -430,6 +465,15 @@ class _FunctionScope:
     writable: set[str]  # outputs and protected variables
     inputs: set[str]
     assigned: set[str] = field(default_factory=set)
+
+
+@dataclass(frozen=True, slots=True)
+class _Computed:
+    """An expression already flattened (an output of a tuple call) where an AST
+    expression is expected: flatten() returns its value."""
+
+    value: fx.Expr
+    span: Span | None = None
 
 
 def _element_names(name: str, dims: list[int]) -> list[str]:
