@@ -165,3 +165,21 @@ def test_parsed_but_unsupported_constructs_are_positioned_errors(text, line, col
     d = info.value.diagnostics[0]
     assert (d.span.file, d.span.line, d.span.col) == ("test.mdl", line, col)
     assert message in d.message
+
+
+@pytest.mark.parametrize("decl, message", [
+    ("outer Real g;", "outer components"),
+    ("inner outer Real g;", "outer components"),
+    ("connector C\n  Real p;\n  flow Real m;\n  stream Real h;\nend C;\nC c;", "stream variables"),
+    ("expandable connector Bus\nend Bus;\nBus bus;", "expandable connectors"),
+])
+def test_parsed_prefixes_without_semantics_are_positioned_errors(decl, message):
+    with pytest.raises(MdlcError) as info:
+        flat(f"model M\n{decl}\nend M;\n")
+    d = info.value.diagnostics[0]
+    assert d.span.file == "test.mdl" and message in d.message
+
+
+def test_an_inner_component_alone_is_an_ordinary_component():
+    f = flat("model M\n  inner parameter Real g = 9.81;\n  Real y = 2 * g;\nend M;\n")
+    assert f.variables["g"].value == 9.81

@@ -294,6 +294,11 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         if decl.condition is not None:
             if not self._structural_bool(decl.condition, pctx):
                 return None
+        if decl.inner_outer is not None and "outer" in decl.inner_outer:
+            raise MdlcError("outer components (MLS 5.4) are not supported: declare the "
+                            "component here, or pass it down by modifiers", decl.span)
+        if decl.stream:
+            raise MdlcError("stream variables (MLS chapter 15) are not supported", decl.span)
         outer = parent.mod.sub.get(decl.name, _NO_MOD)
         cls, mod = self._replaceable(parent, decl, scope, outer, pctx, path)
         if cls is None:
@@ -301,6 +306,9 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         else:
             exp = self._expand_checked(cls, decl.type_name.span)
             builtin = exp.builtin
+        if cls is not None and cls.ast.kind_qualifier == "expandable":
+            raise MdlcError("expandable connectors (MLS 9.1.3) are not supported",
+                            decl.span)
         dims = []
         if decl.dims:
             dims = [self._structural_int(d, pctx) if not isinstance(d, ast.Colon) else -1
@@ -564,7 +572,8 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
     def _find_domain(self, cls: ClassNode) -> Domain | None:
         exp = self.expand(cls)
         flows = [c for c, _ in exp.components if c.flow]
-        others = [c for c, _ in exp.components if not c.flow and c.variability is None]
+        others = [c for c, _ in exp.components if not c.flow and not c.stream and
+                  c.variability is None]  # (a stream variable is no potential)
         if not flows:
             return None
         if len(flows) != 1 or len(others) != 1 or flows[0].dims or others[0].dims:
