@@ -1166,7 +1166,7 @@ def test_tuple_equation_needs_a_call_on_the_right():
 def test_enumeration_types():
     sd = roundtrip('package P\n'
                    '  type E = enumeration(one "the first", two, three) "three values";\n'
-                   '  type Open = enumeration(:);\n'
+                   '  replaceable type Open = enumeration(:) constrainedby Base;\n'
                    'end P;\n')
     e, open_ = sd.classes[0].classes
     assert e.kind == "type" and e.description == "three values"
@@ -1174,6 +1174,7 @@ def test_enumeration_types():
     assert [(lit.name, lit.description) for lit in en.literals] == \
         [("one", "the first"), ("two", ""), ("three", "")]
     assert not en.unspecified and open_.short.enumeration.unspecified
+    assert open_.replaceable and open_.constrainedby.base.dotted == "Base"
     assert open_.short.enumeration.literals == ()
 
 

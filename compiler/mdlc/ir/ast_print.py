@@ -394,7 +394,8 @@ def _class(c: ast.ClassDef, indent: int) -> list[str]:
         literals = ":" if en.unspecified else ", ".join(
             lit.name + _description(lit.description) for lit in en.literals)
         return [f"{ind}{_class_header(c)} = enumeration({literals})"
-                f"{_description(c.description)}{_annotation(c.annotation)};"]
+                f"{_constraint(c.constrainedby)}{_description(c.description)}"
+                f"{_annotation(c.annotation)};"]
     if c.short is not None and c.short.derivative_of:
         s = c.short
         return [f"{ind}{_class_header(c)} = der({format_name(s.base)}, "
