@@ -26,10 +26,12 @@ from ..ir.flat import (Connection, Domain, Edge, Experiment, FlatEquation, FlatM
 from ..ir.source import MdlcError, Span
 from ..library import BUILTIN_TYPES, ClassNode, Library
 from .algorithms import Algorithms
+from .builtins import _NOT_SUPPORTED, ARRAY_BUILTINS, Builtins, matrix_literal
 from .connections import Connections, multibody_marker
+from .enumerations import _RELATIONAL, Enumerations
 from .instances import (_NO_MOD, _NOT_AN_INSTANCE, ArrayInst, Ctx, Expanded, Inst, Mod, Node,
                         Redeclare, _containers, _merge, _mod_from_ast)
-from .user_functions import UserFunctions, _Signature
+from .user_functions import UserFunctions, _Computed, _Signature
 from .values import (_INTEGER_DIVISION, _PARAMETRIC, Value, _and, _arith, _der, _did_you_mean,
                      _filled, _flat_list, _is_parametric, _map1, _map2, _matmul, _pairs,
                      _shape)
@@ -42,7 +44,7 @@ _EVENT_CALLS = ("pre", "edge", "change", "sample", "initial", "terminal", "noEve
 _VARIABLE_FIELDS = tuple(f.name for f in dataclasses.fields(FlatVariable))[1:]  # after name
 
 
-class Elaborator(UserFunctions, Algorithms, Connections):
+class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins):
     """ir.ast classes of a Library -> one FlatModel; run() is called once."""
 
     def __init__(self, library: Library) -> None:
@@ -89,6 +91,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         self.functions: dict[str, ff.FlatFunction] = {}
         self.functions_pending: set[str] = set()  # being elaborated (recursion check)
         self.signatures: dict[str, _Signature] = {}
+        self.builtin_enums: dict[str, ClassNode] = {}  # StateSelect, AssertionLevel
 
     # ------------------------------------------------------------ driver
 
@@ -148,10 +151,16 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         exp = Expanded([], [], [], [], [], cd.kind, None, [], (None, None), [])
         if cd.short is not None:
             sh = cd.short
-            if sh.base.dotted in BUILTIN_TYPES:
+            if sh.enumeration is not None:
+                self._expand_enumeration(exp, sh.enumeration, cls)
+            elif sh.base.dotted in BUILTIN_TYPES:
                 exp.builtin = sh.base.dotted
             else:
-                base = self.lib.lookup(sh.base.dotted, cls.parent or self.lib.root, sh.base.span)
+                if sh.derivative_of:
+                    raise MdlcError("derivative functions `der(f, x)` (MLS 12.7.2) are not "
+                                    "supported", sh.base.span)
+                base = self.lib.lookup(sh.base.dotted, self._scope(sh.base, cls.parent),
+                                       sh.base.span)
                 b = self._expand_checked(base, sh.base.span)
                 exp.components, exp.equations = list(b.components), list(b.equations)
                 exp.initial_equations, exp.branches = list(b.initial_equations), list(b.branches)
@@ -160,6 +169,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 exp.extends_mods, exp.builtin = list(b.extends_mods), b.builtin
                 exp.short_mods, exp.short_prefixes = list(b.short_mods), b.short_prefixes
                 exp.dims = list(b.dims)
+                exp.enumeration, exp.enum_class = b.enumeration, b.enum_class
+                exp.enum_unspecified = b.enum_unspecified
             if sh.modification is not None:
                 exp.short_mods.append((sh.modification, cls.parent or self.lib.root))
             exp.short_prefixes = (sh.variability or exp.short_prefixes[0],
@@ -169,8 +180,12 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             self.expanded[key] = exp
             return exp
         for defn in cls.defs:
+            if defn.class_extends:
+                raise MdlcError(f"'{defn.kind} extends {defn.name}' (MLS 7.3.4) is not supported",
+                                defn.span)
             for ext in defn.extends:
-                base = self.lib.lookup(ext.base.dotted, cls.parent or self.lib.root, ext.base.span)
+                base = self.lib.lookup(ext.base.dotted, self._scope(ext.base, cls.parent),
+                                       ext.base.span)
                 if base is cls:
                     raise MdlcError(f"class '{cls.qualified}' extends itself", ext.span)
                 b = self._expand_checked(base, ext.span)
@@ -201,6 +216,10 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         exp.index_by_name()
         self.expanded[key] = exp
         return exp
+
+    def _scope(self, ref: ast.NameRef, scope: ClassNode | None) -> ClassNode:
+        """Where a class name is looked up: a global name `.A.B` from the top."""
+        return self.lib.root if ref.is_global or scope is None else scope
 
     def _expand_checked(self, cls: ClassNode, span: Span) -> Expanded:
         exp = self.expand(cls)
@@ -285,6 +304,11 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         if decl.condition is not None:
             if not self._structural_bool(decl.condition, pctx):
                 return None
+        if decl.inner_outer is not None and "outer" in decl.inner_outer:
+            raise MdlcError("outer components (MLS 5.4) are not supported: declare the "
+                            "component here, or pass it down by modifiers", decl.span)
+        if decl.stream:
+            raise MdlcError("stream variables (MLS chapter 15) are not supported", decl.span)
         outer = parent.mod.sub.get(decl.name, _NO_MOD)
         cls, mod = self._replaceable(parent, decl, scope, outer, pctx, path)
         if cls is None:
@@ -292,6 +316,9 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         else:
             exp = self._expand_checked(cls, decl.type_name.span)
             builtin = exp.builtin
+        if cls is not None and cls.ast.kind_qualifier == "expandable":
+            raise MdlcError("expandable connectors (MLS 9.1.3) are not supported",
+                            decl.span)
         dims = []
         if decl.dims:
             dims = [self._structural_int(d, pctx) if not isinstance(d, ast.Colon) else -1
@@ -315,7 +342,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if tname in BUILTIN_TYPES:
                 self.declared_types[key] = (None, None, tname)
             else:
-                cls = self.lib.lookup(tname, scope, decl.type_name.span)
+                cls = self.lib.lookup(tname, self._scope(decl.type_name, scope),
+                                      decl.type_name.span)
                 exp = self._expand_checked(cls, decl.type_name.span)
                 self.declared_types[key] = (cls, exp, exp.builtin)
         return self.declared_types[key]
@@ -350,7 +378,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 raise MdlcError(f"'{path}' is not replaceable (declare it 'replaceable' to "
                                 "allow a redeclaration)", outer.redeclare.span,
                                 notes=(f"declared at {decl.span}",))
-            default = self.lib.lookup(decl.type_name.dotted, scope, decl.type_name.span)
+            default = self.lib.lookup(decl.type_name.dotted, self._scope(decl.type_name, scope),
+                                      decl.type_name.span)
             new = self._redeclared_class(outer.redeclare, decl, scope, pctx, default, path)
             # MLS §7.3.2: the constraining clause's modifiers are kept, the
             # original declaration's own modifiers are not
@@ -374,7 +403,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 raise MdlcError(f"class '{local.qualified}' is not replaceable",
                                 class_redecl.redeclare.span)
         if decl.replaceable:
-            default = self.lib.lookup(decl.type_name.dotted, scope, decl.type_name.span)
+            default = self.lib.lookup(decl.type_name.dotted, self._scope(decl.type_name, scope),
+                                      decl.type_name.span)
             self.choices.append(ReplaceableChoice(path, default.qualified, default.qualified,
                                                   False, decl.span))
             if decl.constrainedby is not None:
@@ -479,6 +509,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             causality=causality or "local", type=kind, span=decl.span,
             description=decl.description)
         if attrs.has_binding:
+            if attrs.binding is not None and attrs.ctx is not None:
+                self._check_binding_type(inst, attrs.binding, attrs.ctx)
             var.binding = self._scalar(self._mod_value(attrs), attrs.span or decl.span)
         for name in ("start", "nominal", "min", "max", "fixed", "unit"):
             sub = attrs.sub.get(name)
@@ -672,6 +704,10 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         return value
 
     def _structural_int(self, node: ast.Expr, ctx: Ctx) -> int:
+        if isinstance(node, ast.NameRef):
+            size = self._type_size(node, ctx)  # `Real x[E]`: E's literals index it
+            if size is not None:
+                return size
         value = self._structural_number(node, ctx)
         if value != int(value) or value < 0:
             raise MdlcError(f"an array size must be a non-negative integer, got {value:g}",
@@ -690,6 +726,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         if isinstance(node, ast.Number):
             return fx.Num(float(node.value))
         if isinstance(node, ast.Binary):
+            if node.op in _RELATIONAL:
+                self._check_comparison(node, ctx)
             return self._binary(node, self.flatten(node.left, ctx),
                                 self.flatten(node.right, ctx))
         if isinstance(node, ast.Call):
@@ -713,13 +751,25 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         if isinstance(node, ast.ArrayLit):
             return [f(e) for e in node.elements]
         if isinstance(node, ast.MatrixLit):
-            return [[self._scalar(f(e), e.span) for e in row] for row in node.rows]
+            rows = [[f(e) for e in row] for row in node.rows]
+            if any(isinstance(v, list) for row in rows for v in row):
+                return matrix_literal(rows, node)  # [A, B; C, D] of arrays
+            if len({len(row) for row in rows}) > 1:
+                raise MdlcError("the rows of this matrix have different lengths", node.span)
+            return rows
         if isinstance(node, ast.ArrayComp):
             return self._comprehension(node, ctx)
         if isinstance(node, ast.Range):
             return [fx.Num(v) for v in self._range(node, ctx)]
+        if isinstance(node, _Computed):
+            return node.value
         if isinstance(node, ast.StringLit):
             raise MdlcError("a string cannot be used in an equation", node.span)
+        if isinstance(node, ast.EndMarker) and _END in ctx.loop:
+            return fx.Num(ctx.loop[_END])
+        if isinstance(node, ast.FunctionPartial):
+            raise MdlcError("functions as arguments (`function f(...)`, MLS 12.4.2) are not "
+                            "supported", node.span)
         raise MdlcError("this expression is not supported here", node.span)
 
     def _comprehension(self, node: ast.ArrayComp, ctx: Ctx) -> Value:
@@ -727,17 +777,49 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if k == len(node.iterators):
                 return self.flatten(node.element, c)
             it = node.iterators[k]
-            values = self._iter_values(it, c)
+            values = self._iter_values(it, c, node.element)
             return [build(k + 1, c.with_loop(it.name, v)) for v in values]
         return build(0, ctx)
 
-    def _iter_values(self, it: ast.ForIndex, ctx: Ctx) -> list[float]:
+    def _iter_values(self, it: ast.ForIndex, ctx: Ctx, body=None) -> list[float]:
+        """The values of a for-index; `body` (what the loop covers) gives the
+        range of `for i loop` from the subscripts that i indexes (MLS 11.1.2.1)."""
         if it.range is None:
-            raise MdlcError(f"for-index '{it.name}' needs a range ('in 1:N')", it.span)
+            if body is None:
+                raise MdlcError(f"for-index '{it.name}' needs a range ('in 1:N')", it.span)
+            return [float(k) for k in range(1, self._implicit_range(it, body, ctx) + 1)]
         if isinstance(it.range, ast.Range):
             return self._range(it.range, ctx)
+        if isinstance(it.range, ast.NameRef):
+            if it.range.dotted == "Boolean" and self._type_size(it.range, ctx) == 2:
+                return [0.0, 1.0]  # false, true
+            size = self._type_size(it.range, ctx)  # `for e in E`: E's literals in order
+            if size is not None:
+                return [float(k) for k in range(1, size + 1)]
         val = self.flatten(it.range, ctx)
         return [self._structural_value(e, it.span) for e in _flat_list(val)]
+
+    def _implicit_range(self, it: ast.ForIndex, body, ctx: Ctx) -> int:
+        """The size of every array dimension that `it` subscripts in body; they must agree."""
+        sizes: list[tuple[int, ast.NameRef]] = []
+        for ref, part, k in _subscript_uses(body, it.name):
+            # x[a, i].y -> x[:, :]: the dimension i indexes is the shape's entry `k`
+            parts = list(ref.parts[:part + 1])
+            before = sum(len(p.subscripts) for p in parts[:-1]) + k
+            parts = [ast.NamePart(p.ident, tuple(ast.Colon(ref.span) for _ in p.subscripts))
+                     for p in parts]
+            shape = _shape(self.flatten(ast.NameRef(tuple(parts), ref.span, ref.is_global),
+                                        ctx))
+            sizes.append((shape[before], ref))
+        if not sizes:
+            raise MdlcError(f"for-index '{it.name}' has no range and indexes no array, so its "
+                            "range cannot be deduced ('in 1:N')", it.span)
+        for n, ref in sizes[1:]:
+            if n != sizes[0][0]:
+                raise MdlcError(f"for-index '{it.name}' has no range and indexes arrays of "
+                                f"different sizes ({sizes[0][1].dotted}: {sizes[0][0]}, "
+                                f"{ref.dotted}: {n})", it.span)
+        return sizes[0][0]
 
     def _structural_value(self, e: fx.Expr, span: Span) -> float:
         value = self.eval_number(e, span)
@@ -785,8 +867,9 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         if name == "der":
             self._nargs(node, 1)
             return _map1(_der, f(args[0]))
-        if name in ("smooth", "homotopy"):
-            return f(args[-1] if name == "smooth" else args[0])
+        if name == "smooth":  # smooth(p, e) is e, with a promise of p continuous derivatives
+            self._nargs(node, 2)
+            return f(args[1])
         if name in _EVENT_CALLS:
             return self._event_call(node, ctx)
         if name == "size":
@@ -815,8 +898,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         if name in ("zeros", "ones", "fill"):
             value = fx.Num(0.0 if name == "zeros" else 1.0)
             dims_args = args
-            if name == "fill":
-                value, dims_args = self._scalar(f(args[0]), args[0].span), args[1:]
+            if name == "fill":  # fill(s, n1, n2, ...): s may be an array
+                value, dims_args = f(args[0]), args[1:]
             dims = [self._structural_int(d, ctx) for d in dims_args]
             return _filled(value, dims)
         if name in ("integer", "Integer"):
@@ -833,9 +916,16 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if len(vals) == 1:
                 return _map1(lambda e: fx.Call(name, (e,)), vals[0])
             return _map2(lambda x, y: fx.Call(name, (x, y)), vals[0], vals[1], node.span)
-        cls = self.lib.find(name, ctx.lexical)
+        if name in ARRAY_BUILTINS and not node.func.is_global:
+            return self._array_builtin(node, ctx)
+        cls = self._find_class(name, self._scope(node.func, ctx.lexical))
         if cls is not None and cls.ast.kind == "function":
             return self._user_call(cls, node, ctx)
+        if name in _NOT_SUPPORTED:
+            self._unsupported_builtin(node)
+        enum = self._enumeration(cls)
+        if enum is not None:  # E(i)
+            return self._enum_conversion(enum, node, f(args[0]) if args else fx.ZERO)
         raise MdlcError(f"unknown function '{name}'", node.func.span)
 
     def _event_call(self, node: ast.Call, ctx: Ctx) -> Value:
@@ -898,6 +988,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 raise MdlcError("'time' cannot be used in a function; pass it as an input",
                                 ref.span)
             return fx.TIME
+        if ref.is_global:  # `.A.b`: a constant of a class, never a component
+            return self._class_constant(ref, Ctx(None, self.lib.root))
         node = self.resolve(ref, ctx)
         if node is not _NOT_AN_INSTANCE:
             return self._node_value(node, ref)
@@ -950,6 +1042,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             raise MdlcError(f"'{ref.dotted}' is not an array", ref.span)
         if isinstance(sub, ast.Colon):
             return list(elements)
+        if not isinstance(sub, (ast.Number, ast.NameRef)) and _has_end(sub):
+            ctx = ctx.with_loop(_END, float(len(elements)))  # `end`: this dimension's size
         val = self.flatten(sub, ctx)
         if isinstance(val, fx.Num) and 1 <= val.value <= len(elements) \
                 and val.value == int(val.value):
@@ -981,24 +1075,55 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         return node.var
 
     def _class_constant(self, ref: ast.NameRef, ctx: Ctx) -> Value:
-        """A reference such as `Constants.pi`: a constant declared in a class."""
+        """A reference such as `Constants.pi`: a constant declared in a class, or
+        `pi` after `import Modelica.Constants.pi` (or `.*`)."""
         parts = [p.ident for p in ref.parts]
         for split in range(len(parts) - 1, 0, -1):
-            cls = self.lib.find(".".join(parts[:split]), ctx.lexical)
+            cls = self._find_class(".".join(parts[:split]), ctx.lexical)
             if cls is None:
                 continue
             if len(parts) - split != 1:
                 break
-            exp = self.expand(cls)
-            decl, _ = exp.by_name.get(parts[split], (None, None))
-            if decl is None or decl.variability != "constant" or decl.modification is None \
-                    or decl.modification.binding is None:
+            enum = self._enumeration(cls)
+            if enum is not None:
+                return self._enum_literal(enum, parts[split], ref.span)
+            value = self._constant_of(cls, parts[split])
+            if value is None:
                 break
-            return self.flatten(decl.modification.binding, Ctx(None, cls))
+            return value
+        if len(parts) == 1:
+            value = self._imported_constant(parts[0], ctx.lexical)
+            if value is not None:
+                return value
         names = {c.name for c, _ in ctx.inst.expanded.components} if ctx.inst and \
             ctx.inst.expanded else set()
         raise MdlcError(f"unknown name '{ref.dotted}'", ref.span,
                         notes=_did_you_mean(parts[0], names | set(ctx.loop)))
+
+    def _constant_of(self, cls: ClassNode, name: str) -> Value | None:
+        exp = self.expand(cls)
+        decl, _ = exp.by_name.get(name, (None, None))
+        if decl is None or decl.variability != "constant" or decl.modification is None \
+                or decl.modification.binding is None:
+            return None
+        return self.flatten(decl.modification.binding, Ctx(None, cls))
+
+    def _imported_constant(self, name: str, scope: ClassNode | None) -> Value | None:
+        """`name` imported as a constant by an import clause of scope or an enclosing class."""
+        while scope is not None:
+            for imp in scope.imports:
+                if imp.wildcard:
+                    cls = self.lib.find(".".join(imp.path), self.lib.root)
+                    value = self._constant_of(cls, name) if cls is not None else None
+                elif (imp.alias or imp.path[-1]) == name and len(imp.path) > 1:
+                    cls = self.lib.find(".".join(imp.path[:-1]), self.lib.root)
+                    value = self._constant_of(cls, imp.path[-1]) if cls is not None else None
+                else:
+                    continue
+                if value is not None:
+                    return value
+            scope = scope.parent
+        return None
 
     # ------------------------------------------------------------ equations
 
@@ -1060,6 +1185,12 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             if name in ("reinit", "terminate"):
                 raise MdlcError(f"{name}() may only be used inside a when-clause", eq.span)
             raise MdlcError(f"'{name}(...)' is not supported as an equation", eq.span)
+        elif isinstance(eq, ast.TupleEquation):  # (a, , c) = f(x): one equation per output
+            values = self._tuple_call(eq.call, len(eq.targets), ctx)
+            for target, value in zip(eq.targets, values):
+                if target is not None:
+                    lhs = self._scalar(self.flatten(target, ctx), target.span)
+                    out.append(FlatEquation(lhs, value, origin, eq.span, kind))
         elif isinstance(eq, ast.WhenEquation):
             if kind == "initial":
                 raise MdlcError("a when-clause cannot be an initial equation; use "
@@ -1076,7 +1207,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 self._equation(body, ctx, origin, out, kind)
             return
         it = eq.indices[k]
-        for value in self._iter_values(it, ctx):
+        for value in self._iter_values(it, ctx, eq.body):
             self._for(eq, k + 1, ctx.with_loop(it.name, value), origin, out, kind)
 
     def _if_equation(self, eq: ast.IfEquation, ctx: Ctx, origin: str,
@@ -1143,6 +1274,45 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             raise MdlcError(f"experiment StopTime ({stop:g}) must be after StartTime "
                             f"({start:g})", ann.span if ann else None)
         return Experiment(start, stop, values.get("Interval"), values.get("Tolerance", 1e-6))
+
+
+_END = "\0end"  # the key of `end`'s value among the loop indices of a Ctx
+
+
+def _has_end(node) -> bool:
+    """Does a subscript use `end` (of its own array: not inside a nested subscript)?"""
+    if isinstance(node, ast.EndMarker):
+        return True
+    if isinstance(node, ast.NameRef):
+        return False
+    if isinstance(node, tuple):
+        return any(_has_end(x) for x in node)
+    if dataclasses.is_dataclass(node) and not isinstance(node, type):
+        return any(_has_end(getattr(node, f.name)) for f in dataclasses.fields(node)
+                   if f.name != "span")
+    return False
+
+
+def _subscript_uses(node, name: str):
+    """(reference, part index, subscript index) of every `x[.., name, ..]` in node
+    (an AST node or a tuple of them), where a subscript is the bare name."""
+    if isinstance(node, tuple):
+        for x in node:
+            yield from _subscript_uses(x, name)
+        return
+    if isinstance(node, ast.NameRef):
+        for p, part in enumerate(node.parts):
+            for k, sub in enumerate(part.subscripts):
+                if isinstance(sub, ast.NameRef) and len(sub.parts) == 1 and \
+                        sub.parts[0].ident == name and not sub.parts[0].subscripts:
+                    yield node, p, k
+                else:
+                    yield from _subscript_uses(sub, name)
+        return
+    if dataclasses.is_dataclass(node) and not isinstance(node, type):
+        for f in dataclasses.fields(node):
+            if f.name != "span":
+                yield from _subscript_uses(getattr(node, f.name), name)
 
 
 def _modified(parent_mod: Mod, decl: ast.Component) -> bool:
