@@ -32,7 +32,7 @@ from dataclasses import replace
 from .ir import expr as fx
 from .ir.events import (INITIAL_MEMORY, TERMINAL_MEMORY, Assertion, EventInfo, Relation, Sample,
                         WhenAction, WhenBranch, WhenClause, pre_memory, relation_memory,
-                        sample_memory)
+                        sample_memory, when_memory)
 from .ir.flat import FlatEquation, FlatModel
 from .ir.source import MdlcError, Span
 
@@ -49,14 +49,76 @@ def events(flat: FlatModel) -> FlatModel:
     whens = [rw.when_clause(w) for w in flat.when_clauses]
     assertions = [rw.assertion(a) for a in flat.assertions]
     info = rw.info
-    info.whens = whens
     info.assertions = assertions
     info.when_assigned = _when_assigned(flat, whens)
+    info.whens, info.when_elements, when_equations = _when_equations(whens)
     discrete = [n for n, v in flat.variables.items() if v.variability == "discrete"]
     info.pre_variables = discrete + [n for n in rw.pre_seen if n not in set(discrete)]
+    info.pre_variables += [n for n in info.when_assigned if n not in set(info.pre_variables)]
     if info.empty and not info.pre_variables:
         return flat
-    return replace(flat, equations=equations, initial_equations=initial, events=info)
+    return replace(flat, equations=equations + when_equations, initial_equations=initial,
+                   events=info)
+
+
+def _when_equations(whens: list[WhenClause]) -> tuple[list[WhenClause], list[fx.Expr],
+                                                      list[FlatEquation]]:
+    """The when-clauses as the event iteration evaluates them (MLS 8.3.5, 8.6).
+
+    A branch is active in a pass of the event iteration when one element of its
+    condition became true (is true now, was false in the previous pass: memory
+    $when[k]) and no earlier branch of its clause is active. At the initialization
+    only elements that read initial() or a sample() can become true; any other
+    element's value there is its value before the first event.
+
+    Each assigned variable gets the model equation
+    `d = if active_1 then value_1 elseif ... else pre(d)`, so the when-equations
+    are sorted and solved with the continuous ones in every pass: a value computed
+    in one clause is seen by the others, and by reinit, at the same event instant.
+    Returned: the clauses with each condition replaced by its activity and the
+    assign actions removed, every element (in $when order), the equations."""
+    elements: list[fx.Expr] = []
+    clauses = []
+    equations = []
+    for clause in whens:
+        earlier: fx.Expr | None = None  # some earlier branch of this clause is active
+        branches = []
+        values: dict[str, list[tuple[fx.Expr, fx.Expr, Span | None]]] = {}
+        for branch in clause.branches:
+            parts = branch.elements or (branch.condition,)
+            rising: fx.Expr | None = None
+            for part in parts:
+                memory = fx.Var(when_memory(len(elements)))
+                elements.append(part)
+                term: fx.Expr = fx.Logic("and", part, fx.Not(memory))
+                if not _fires_at_initialization(part):
+                    term = fx.Logic("and", term, fx.Not(fx.Var(INITIAL_MEMORY)))
+                rising = term if rising is None else fx.Logic("or", rising, term)
+            assert rising is not None
+            active = rising if earlier is None else fx.Logic("and", rising, fx.Not(earlier))
+            earlier = rising if earlier is None else fx.Logic("or", earlier, rising)
+            for action in branch.actions:
+                if action.kind == "assign":
+                    assert action.value is not None
+                    values.setdefault(action.target, []).append(
+                        (active, action.value, action.span or branch.span or clause.span))
+            kept = tuple(a for a in branch.actions if a.kind != "assign")
+            branches.append(WhenBranch(active, kept, branch.span, tuple(parts)))
+        clauses.append(WhenClause(tuple(branches), clause.origin, clause.span))
+        for target, cases in values.items():
+            value: fx.Expr = fx.Var(pre_memory(target))
+            for active, case, _ in reversed(cases):
+                value = fx.If(active, case, value)
+            span = cases[0][2] or clause.span
+            equations.append(FlatEquation(fx.Var(target), value, clause.origin, span, "when"))
+    return clauses, elements, equations
+
+
+def _fires_at_initialization(element: fx.Expr) -> bool:
+    """An element that reads initial() or a sample() can become true at the
+    initialization (MLS 8.6)."""
+    return any(v.name == INITIAL_MEMORY or v.name.startswith("$sample[")
+               for v in fx.variables(element))
 
 
 def _when_assigned(flat: FlatModel, whens: list[WhenClause]) -> list[str]:
@@ -133,8 +195,9 @@ class _Rewriter:
         for branch in clause.branches:
             span = branch.span or clause.span
             condition = self.expr(branch.condition, span)
+            elements = tuple(self.expr(e, span) for e in branch.elements)
             actions = tuple(self._action(a, a.span or span) for a in branch.actions)
-            branches.append(WhenBranch(condition, actions, branch.span))
+            branches.append(WhenBranch(condition, actions, branch.span, elements))
         return WhenClause(tuple(branches), clause.origin, clause.span)
 
     def _action(self, action: WhenAction, span: Span | None) -> WhenAction:

@@ -156,13 +156,26 @@ def test_when_with_for_loop_arrays_and_if():
         ("assign", "k", If(Compare("<", Var("x"), Num(0.3)), Num(1.0), pre("k")), "", "error")]
 
 
-def test_when_equations_see_each_other():
+def test_when_equations_stay_equations():
+    # the equations of a when-equation hold together (MLS 8.3.5): they are not
+    # evaluated in order but sorted with the model (structure stage)
     f = flat("model M\n  Real x(start = 1, fixed = true);\n  discrete Real a;\n  discrete Real b;\n"
              "equation\n  der(x) = -x;\n  when x < 0.5 then\n    b = 2*a;\n    a = pre(a) + 1;\n"
              "  end when;\nend M;")
     assert actions(f) == [
-        ("assign", "b", fx.BinOp("*", Num(2.0), fx.BinOp("+", pre("a"), Num(1.0))), "", "error"),
+        ("assign", "b", fx.BinOp("*", Num(2.0), fx.Var("a")), "", "error"),
         ("assign", "a", fx.BinOp("+", pre("a"), Num(1.0)), "", "error")]
+
+
+def test_when_statement_reads_a_target_before_it_assigns_it_as_pre():
+    f = flat("model M\n  Real x(start = 1, fixed = true);\n  discrete Real a;\n  discrete Real b;\n"
+             "equation\n  der(x) = -x;\nalgorithm\n  when x < 0.5 then\n    b := 2*a;\n"
+             "    a := a + 1;\n    b := b + a;\n  end when;\nend M;")
+    two_pre_a = fx.BinOp("*", Num(2.0), pre("a"))
+    a_new = fx.BinOp("+", pre("a"), Num(1.0))
+    assert actions(f) == [
+        ("assign", "b", fx.BinOp("+", two_pre_a, a_new), "", "error"),
+        ("assign", "a", a_new, "", "error")]
 
 
 FUNCS = """package P

@@ -9,7 +9,7 @@ from mdlc.elaborate import elaborate
 from mdlc.events import events
 from mdlc.graph import build_graph
 from mdlc.ir.events import WhenAction, WhenBranch, WhenClause
-from mdlc.ir.expr import BinOp, Call, Compare, If, Neg, Num, TIME, Var, walk
+from mdlc.ir.expr import BinOp, Call, Compare, If, Logic, Neg, Not, Num, TIME, Var, walk
 from mdlc.ir.source import MdlcError, Span
 from mdlc.normaltree import normal_tree
 from mdlc.structure.causalize import causalize
@@ -131,14 +131,27 @@ def test_memory_names_for_pre_sample_initial():
     assert len(info.relations) == 1 and len(info.samples) == 1
     assert info.samples[0].interval == Var("T")
     b0, b1 = info.whens[0].branches[0], info.whens[1].branches[0]
-    assert b0.condition == Var("$rel[0]") and b1.condition == Var("$sample[0]")
+    assert b0.elements == (Var("$rel[0]"),) and b1.elements == (Var("$sample[0]"),)
+    assert info.when_elements == [Var("$rel[0]"), Var("$sample[0]")]
+    # active: the element became true since the last pass; only a sample() or
+    # initial() element can become true at the initialization (MLS 8.6)
+    assert b0.condition == Logic("and", Logic("and", Var("$rel[0]"), Not(Var("$when[0]"))),
+                                 Not(Var("$initial")))
+    assert b1.condition == Logic("and", Var("$sample[0]"), Not(Var("$when[1]")))
+    # the reinit stays an action; the assignment became the model equation
+    # n = if <active> then pre(n) + 1 else pre(n)
+    assert [a.kind for a in b0.actions] == ["reinit"]
     assert b0.actions[0].value == Neg(BinOp("*", Var("e"), Var("$pre(v)")))
-    assert b0.actions[1].value == BinOp("+", Var("$pre(n)"), Num(1.0))
+    when_eqs = [e for e in out.equations if e.kind == "when"]
+    assert [(e.lhs, e.rhs) for e in when_eqs] == [
+        (Var("n"), If(b0.condition, BinOp("+", Var("$pre(n)"), Num(1.0)), Var("$pre(n)"))),
+        (Var("hs"), If(b1.condition, Var("h"), Var("$pre(hs)")))]
     assert info.when_assigned == ["n", "hs"]
     # every discrete variable first (declaration order), then other pre() arguments
     assert info.pre_variables == ["n", "hs", "v"]
     init = events(flat_of(BALL, "Ball", discrete=("hs",), whens=(ball_whens()[2],)))
-    assert init.events.whens[0].branches[0].condition == Var("$initial")
+    assert init.events.whens[0].branches[0].condition == Logic("and", Var("$initial"),
+                                                                 Not(Var("$when[0]")))
 
 
 def test_sample_needs_parameter_arguments():
@@ -159,14 +172,14 @@ def test_two_when_clauses_assigning_one_variable_is_an_error():
 
 # ---------------------------------------------------------------- structure
 
-def test_when_assigned_variables_are_known_outputs_with_memory_after_them():
+def test_when_assigned_variables_are_sorted_with_the_model_and_memory_follows():
     bounce, hold, _ = ball_whens()
     cm = causal_of(flat_of(BALL, "Ball", discrete=("n", "hs"), whens=(bounce, hold)))
     assert [s.name for s in cm.states] == ["h", "v"]
     names = [(v.name, v.der) for v, _ in cm.outputs]
     assert names == [("h", 0), ("v", 0), ("h", 1), ("v", 1), ("n", 0), ("hs", 0)]
-    # no block computes what only events change
-    assert not any(u.name in ("n", "hs") for b in cm.blocks for u in b.unknowns)
+    # the when-equations are blocks of the model like any other (MLS 8.3.5)
+    assert {u.name for b in cm.blocks for u in b.unknowns} >= {"n", "hs"}
     assert cm.memory == ["$rel[0]", "$sample[0]", "$sample_at[0]", "$when[0]", "$when[1]", "$pre(n)",
                          "$pre(hs)", "$pre(v)", "$initial", "$terminal"]
     assert cm.events.when_assigned == ["n", "hs"]

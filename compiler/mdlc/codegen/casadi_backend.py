@@ -341,9 +341,7 @@ class _Index:
         self.state_slots = [self.slot(Var(s.name, s.der)) for s in model.states]
         self.der_slots = [self.slot(Var(s.name, s.der + 1)) for s in model.states]
         # what only events change: read by the ODE, computed by no block
-        info = model.events if isinstance(model.events, EventInfo) else None
         self.known_slots = [n_vars + k for k in range(len(model.memory))] + \
-            ([self.slot(Var(n)) for n in info.when_assigned] if info is not None else []) + \
             [self.slot(Var(n)) for n in model.initial_parameters]  # computed at initialization
 
     def slot(self, var: Var) -> int:
@@ -1307,6 +1305,7 @@ def _event_read_slots(model: CausalModel, index: _Index) -> set[int]:
     exprs: list[Expr] = [e for r in info.relations for e in (r.left, r.right)]
     exprs += [a.condition for a in info.assertions]
     exprs += [e for smp in info.samples for e in (smp.start, smp.interval)]
+    exprs += info.when_elements
     for when in info.whens:
         for branch in when.branches:
             exprs.append(branch.condition)
@@ -1350,7 +1349,8 @@ class EventPlan:
 
     relations: Kernel | None  # -> rel[k]: the live value (0/1) of relation k
     crossings: Kernel | None  # -> g[k]: left - right of relation k
-    conditions: Kernel | None  # -> c[b]: the condition of when-branch b
+    conditions: Kernel | None  # -> c[b]: when-branch b is active in this pass
+    elements: Kernel | None  # -> ce[k]: the value of when-condition element k
     actions: list[Kernel | None]  # per branch: -> a[i], the values of its actions in order
     assertions: Kernel | None  # -> ok[k]: the condition of assertion k
     samples: Kernel | None  # -> s[2k], s[2k+1]: start and interval of sample k
@@ -1413,6 +1413,7 @@ def event_plan(model: CausalModel) -> EventPlan | None:
                                  [BinOp("-", r.left, r.right) for r in rel], "g"),
         conditions=_values_kernel(index, "when_conditions_kernel",
                                   [b.condition for b in branches], "c"),
+        elements=_values_kernel(index, "when_elements_kernel", list(info.when_elements), "ce"),
         actions=actions,
         assertions=_values_kernel(index, "assertions_kernel",
                                   [a.condition for a in info.assertions], "ok"),

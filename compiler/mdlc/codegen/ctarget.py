@@ -22,7 +22,7 @@ from typing import Any, Callable
 
 from ..ir.causal import Block, CausalModel
 from ..ir.events import (INITIAL_MEMORY, TERMINAL_MEMORY, EventInfo, is_memory, pre_memory,
-                         sample_instant_memory)
+                         sample_instant_memory, when_memory)
 from ..ir.equations import Equation
 from ..ir.expr import Compare, Expr, Neg, Var, substitute, to_text, variables
 from . import casadi_backend as cb
@@ -757,7 +757,10 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
         return name
     add(ev.relations, "relations_kernel", "rel", "the live value (0/1) of every relation")
     add(ev.crossings, "zero_crossings_kernel", "g", "zero-crossing functions: left - right")
-    add(ev.conditions, "when_conditions_kernel", "c", "the condition of every when-branch")
+    add(ev.conditions, "when_conditions_kernel", "c",
+        "is each when-branch active in this pass of the event iteration")
+    add(ev.elements, "when_elements_kernel", "ce",
+        "the value of every when-condition element (its memory for the next pass)")
     add(ev.assertions, "assertions_kernel", "ok", "the condition of every assert()")
     add(ev.samples, "samples_kernel", "s", "start and interval of every sample()",
         _EVENT_PARAMS[:2])  # parameters only: no v
@@ -795,13 +798,11 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
             max_values = max(max_values, value)
             names_read = {v.name for v in variables(branch.condition)}
             uses_terminal = uses_terminal or TERMINAL_MEMORY in names_read
+            texts = [_safe_text(_original_condition(e, info)) for e in branch.elements]
             branches.append({
                 "index": k, "kernel": kernel, "actions": actions,
-                # at the initialization event only initial() (and sample instants at the
-                # start time) can make a when-condition fire
-                "at_initial": INITIAL_MEMORY in names_read
-                or any(n.startswith("$sample[") for n in names_read),
-                "text": truncate(_safe_text(_original_condition(branch.condition, info)), 200),
+                "text": truncate(texts[0] if len(texts) == 1 else
+                                 "{" + ", ".join(texts) + "}", 200),
             })
         clauses.append({"branches": branches})
     discrete = [n for n in info.pre_variables if (n, 0) in index
@@ -824,12 +825,15 @@ def _events(model: CausalModel, names: _Names, index: dict[tuple[str, int], int]
         "relation_slots": [mem(f"$rel[{k}]") for k in range(len(info.relations))],
         "sample_slots": [mem(f"$sample[{k}]") for k in range(len(info.samples))],
         "sample_at_slots": [mem(sample_instant_memory(k)) for k in range(len(info.samples))],
-        "when_slots": [mem(f"$when[{k}]") for k in range(branch_no)],
+        "n_elements": len(info.when_elements),
+        "when_slots": [mem(when_memory(k)) for k in range(len(info.when_elements))],
         "initial_slot": mem(INITIAL_MEMORY),
         "terminal_slot": mem(TERMINAL_MEMORY),
         # the terminal event does something only for a when-clause on terminal()
         "uses_terminal": uses_terminal,
         "pres": pres,
+        "initial_pres": [p for p in pres if p["var"] in
+                         {names.var(index[(n, 0)]) for n in model.initial_pre}],
         "discrete": [{"var": names.var(index[(n, 0)]),
                       "pre": mem(pre_memory(n)), "name": n} for n in discrete],
         "zero_crossing_texts": [truncate(f"{r.text} at {_span_text(r.span)}", 300)

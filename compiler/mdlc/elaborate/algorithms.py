@@ -47,13 +47,21 @@ class Algorithms:
                 c = fx.Logic("or", c, e)
             run = _Run(mode, origin, _RunOut())
             self._run_body(body, ctx, run)
-            out.append(WhenBranch(c, self._when_actions(run, span), cond_ast.span))
+            out.append(WhenBranch(c, self._when_actions(run, span), cond_ast.span,
+                                  tuple(items) if len(items) > 1 else ()))
         return WhenClause(tuple(out), origin, span)
 
     def _when_actions(self, run: "_Run", span: Span) -> tuple[WhenAction, ...]:
+        # the equations of a when-equation stay equations: the events stage makes
+        # them model equations, sorted (and solved together) with the others. In a
+        # when-statement a target read before the branch assigns it has its value
+        # from before the event (MLS 11.1.2): pre(target)
         env = run.env
-        if run.mode == "when-equation":
-            env = _resolve_equations(env, run.out.spans, span)
+        if run.mode == "when-statement":
+            targets = {t for t in run.out.order if isinstance(t, str)}
+            before = lambda v: (fx.Call("pre", (fx.Var(v.name),))  # noqa: E731
+                                if v.name in targets and not v.der else None)
+            env = {t: _substitute_reads(value, before) for t, value in env.items()}
         actions = []
         for item in run.out.order:
             if isinstance(item, str):
@@ -348,23 +356,3 @@ def _replace_unassigned(e: fx.Expr, initial) -> fx.Expr:
         return e
     new = tuple(_replace_unassigned(k, initial) for k in kids)
     return e if new == kids else fx.rebuild(e, new)
-
-
-def _resolve_equations(env: dict[str, fx.Expr], spans: dict[str, Span],
-                       span: Span) -> dict[str, fx.Expr]:
-    """The equations `v = value` of one when-branch hold together: substitute the
-    branch's own targets into the values (`y = 2*x; x = pre(x) + 1`)."""
-    out = dict(env)
-    for _ in range(len(out) + 1):
-        changed = False
-        for name, value in out.items():
-            new = _substitute_reads(value, lambda v: out.get(v.name) if not v.der and
-                                    v.name != name else None)
-            if new != value:
-                out[name] = new
-                changed = True
-        if not changed:
-            return out
-    cyclic = sorted(n for n, v in out.items() if any(x.name in out for x in fx.variables(v)))
-    raise MdlcError("the equations of this when-clause depend on each other in a cycle: "
-                    + ", ".join(cyclic[:4]), spans.get(cyclic[0], span) if cyclic else span)

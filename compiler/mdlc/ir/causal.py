@@ -57,6 +57,9 @@ class CausalModel:
     # when every state simply takes its start value
     initial_blocks: list[Block] = field(default_factory=list)
     initial_unknown_states: list[str] = field(default_factory=list)
+    # when-assigned variables an initial equation determines: their pre() values
+    # are the initialization's solution, not the start values (MLS 8.6)
+    initial_pre: list[str] = field(default_factory=list)
     # parameters with fixed = false, and the parameters bound to them: unknowns of
     # the initialization problem, constant afterwards. They are outputs (in v, after
     # the continuous unknowns) that the ODE reads and no ODE block computes.

@@ -13,7 +13,9 @@ in the model's v array, named by the functions below (their names start with
     relation_memory(k)  the value of relation k (0/1) since the last event
     sample_memory(k)    1 while the event at an instant of sample k is handled
     sample_instant_memory(k)  the last instant of sample k handled (fires once)
-    when_memory(k)      branch k's condition at the last event (edge detection)
+    when_memory(k)      when-condition element k's value at the last event
+                        iteration pass (edge detection; a vector condition
+                        `when {c1, c2}` has one element per entry)
     pre_memory(name)    pre(name): the value before the event (discrete
                         variables: before this event iteration)
     INITIAL_MEMORY      1 during the initialization event (initial())
@@ -32,8 +34,11 @@ How the expressions look (all ir.expr):
 
 Example: `when h < 0 then reinit(v, -e*pre(v)); end when;` becomes
     relations = [Relation('<', Var('h'), Num(0))]
-    whens = [WhenClause((WhenBranch(Var('$rel[0]'),
-             (WhenAction('reinit', 'v', -e*Var('$pre(v)')),)),), span)]
+    whens = [WhenClause((WhenBranch($rel[0] and not $when[0] and not $initial,
+             (WhenAction('reinit', 'v', -e*Var('$pre(v)')),), elements=($rel[0],)),), span)]
+    when_elements = [Var('$rel[0]')]
+and `when c then y = f(x); end when;` becomes the model equation
+`y = if <activity> then f(x) else $pre(y)`, sorted with the others (MLS 8.3.5).
 """
 from __future__ import annotations
 
@@ -94,9 +99,17 @@ class WhenAction:
 
 @dataclass(frozen=True, slots=True)
 class WhenBranch:
-    condition: Expr  # Boolean; fires when it becomes true (any element of a vector condition)
+    """One branch. From elaborate: `condition` is the 'or' of the condition's
+    elements, `elements` the entries of a vector condition (empty: condition
+    is the only one). After the events stage: `condition` is the branch's
+    activity in an event iteration pass (an element became true, no earlier
+    branch of the clause is active), over event memory; `elements` lists the
+    rewritten elements, whose values EventInfo.when_elements keeps."""
+
+    condition: Expr
     actions: tuple[WhenAction, ...]
     span: Span | None = None
+    elements: tuple[Expr, ...] = ()
 
 
 @dataclass(frozen=True, slots=True)
@@ -149,13 +162,15 @@ class EventInfo:
     relations: list[Relation] = field(default_factory=list)
     samples: list[Sample] = field(default_factory=list)
     # when-clauses with their conditions and values rewritten to event memory;
-    # branch k of the flattened list (clause by clause) has when_memory(k)
+    # their equations (assign actions) have become model equations (events stage)
     whens: list[WhenClause] = field(default_factory=list)
     assertions: list[Assertion] = field(default_factory=list)
     # discrete variables assigned by when-clauses (known to the continuous part)
     when_assigned: list[str] = field(default_factory=list)
     # variables with a pre_memory slot (every discrete variable, and any variable in pre())
     pre_variables: list[str] = field(default_factory=list)
+    # every when-condition element, clause by clause; element k has when_memory(k)
+    when_elements: list[Expr] = field(default_factory=list)
 
     @property
     def empty(self) -> bool:

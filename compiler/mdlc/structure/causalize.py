@@ -15,12 +15,12 @@ The initialization problem (initial equations, fixed start values) is sorted
 the same way, with the non-fixed states as extra unknowns.
 
 Events (ir.events, from the events stage): the event memory ($rel[k],
-$pre(x), ...) and the discrete variables assigned by when-clauses are known
-inputs of the continuous part, like parameters for incidence and for
-differentiation (d/dt = 0), but they live in v: they are outputs (the
-when-assigned ones after the continuous unknowns) and CausalModel.memory
-lists the memory slots that follow the outputs. A discrete variable defined
-by an ordinary equation (`off = s < 0`) is an ordinary unknown.
+$pre(x), ...) is a known input of the continuous part, like a parameter for
+incidence and for differentiation (d/dt = 0), but it lives in v:
+CausalModel.memory lists the memory slots that follow the outputs. A
+discrete variable is an ordinary unknown, whether an ordinary equation
+(`off = s < 0`) or a when-clause (`d = if <active> then e else pre(d)`, made
+by the events stage) defines it: the when-equations are sorted with the rest.
 """
 from __future__ import annotations
 
@@ -63,14 +63,14 @@ def causalize(eqs: Equations) -> CausalModel:
     when_assigned = list(info.when_assigned) if info is not None else []
     # parameters, and what only events change: known to the continuous part
     params = {n for n, v in variables.items() if v.variability in ("parameter", "constant")}
-    params |= set(when_assigned) | set(memory)
+    params |= set(memory)
     # parameters with fixed = false (and those bound to them) stay known to the
     # continuous part; the initialization problem computes them
     parameter_order = _parameter_order(variables)
     init_params = _initial_parameters(parameter_order)
     if info is not None and init_params:
         _check_samples(info, set(init_params))
-    _check_when_assigned(eqs.equations, when_assigned, params)
+    _check_when_assigned(eqs.equations, when_assigned, params | set(when_assigned))
     # every step below reads the variables of each equation: eq_keys[e], one walk
     # of each equation (alias elimination and index reduction add theirs)
     equations, eq_keys, aliases = _eliminate_aliases(eqs.equations, variables, params,
@@ -142,7 +142,7 @@ def causalize(eqs: Equations) -> CausalModel:
     outputs: list[tuple[fx.Var, FlatVariable]] = []
     seen = set()
     for key in (state_keys + [(n, d + 1) for n, d in state_keys] + unknowns
-                + [(n, 0) for n in init_params] + [(n, 0) for n in when_assigned]):
+                + [(n, 0) for n in init_params]):
         if key not in seen:
             seen.add(key)
             outputs.append((fx.Var(*key), variables[key[0]]))
@@ -183,11 +183,10 @@ def causalize(eqs: Equations) -> CausalModel:
 def event_memory(info: EventInfo) -> list[str]:
     """The memory slots in v order: relations, samples (flags, then the last
     instants handled), when-branches, pre() values, initial(), terminal()."""
-    n_branches = sum(len(w.branches) for w in info.whens)
     return ([relation_memory(k) for k in range(len(info.relations))]
             + [sample_memory(k) for k in range(len(info.samples))]
             + [sample_instant_memory(k) for k in range(len(info.samples))]
-            + [when_memory(k) for k in range(n_branches)]
+            + [when_memory(k) for k in range(len(info.when_elements))]
             + [pre_memory(n) for n in info.pre_variables]
             + [INITIAL_MEMORY, TERMINAL_MEMORY])
 
@@ -201,6 +200,8 @@ def _check_when_assigned(equations: list[Equation], when_assigned: list[str],
     if not assigned:
         return
     for eq in equations:
+        if eq.kind == "when":
+            continue  # the when-clause's own equation
         keys = _variable_keys(eq)
         mine = sorted(name for name, _ in keys if name in assigned)
         if not mine:
@@ -230,10 +231,10 @@ def _reinit_states(info: EventInfo, aliases: dict[str, tuple[int, str]],
                     action = _reinit_target(action, aliases, state_set, blocks, eqs,
                                             action.span or branch.span or clause.span)
                 actions.append(action)
-            branches.append(WhenBranch(branch.condition, tuple(actions), branch.span))
+            branches.append(dataclasses.replace(branch, actions=tuple(actions)))
         whens.append(WhenClause(tuple(branches), clause.origin, clause.span))
-    return EventInfo(list(info.relations), list(info.samples), whens, list(info.assertions),
-                     list(info.when_assigned), list(info.pre_variables))
+    return dataclasses.replace(info, whens=whens, relations=list(info.relations),
+                               samples=list(info.samples), assertions=list(info.assertions))
 
 
 def _reinit_target(action: WhenAction, aliases: dict[str, tuple[int, str]],
@@ -689,6 +690,17 @@ def _initialization(model: CausalModel, eqs: Equations, ode_eqs: list[Equation],
         _check_determined(free, set(), variables)
         _check_parameters_determined(init_params, set(), variables)
         return
+    # a when-assigned variable an initial equation determines: its when-equation
+    # (`d = pre(d)` while initializing) gives way, so the initial equation sets d
+    # (and pre(d) with it, MLS 8.6)
+    in_init = {name for e in init for name, _ in _variable_keys(e)}
+    kept = [k for k, e in enumerate(ode_eqs) if not (e.kind == "when" and isinstance(e.lhs, fx.Var)
+                                                     and e.lhs.name in in_init)]
+    if len(kept) < len(ode_eqs):
+        model.initial_pre = [e.lhs.name for e in ode_eqs if e.kind == "when"  # type: ignore
+                             and isinstance(e.lhs, fx.Var) and e.lhs.name in in_init]
+        ode_eqs = [ode_eqs[k] for k in kept]
+        ode_keys = [ode_keys[k] for k in kept]
     candidates = [(s.name, s.der) for s in free]
     param_keys = [(n, 0) for n in init_params]
     known = set(unknowns) | {(s.name, s.der) for s in model.states} | set(param_keys)
