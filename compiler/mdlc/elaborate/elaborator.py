@@ -42,6 +42,8 @@ _EVENT_CALLS = ("pre", "edge", "change", "sample", "initial", "terminal", "noEve
 _VARIABLE_FIELDS = tuple(f.name for f in dataclasses.fields(FlatVariable))[1:]  # after name
 
 
+_END = "$end"  # the size of the dimension a subscript selects from (`x[end]`)
+
 class Elaborator(UserFunctions, Algorithms, Connections):
     """ir.ast classes of a Library -> one FlatModel; run() is called once."""
 
@@ -668,6 +670,10 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             return [fx.Num(v) for v in self._range(node, ctx)]
         if isinstance(node, ast.StringLit):
             raise MdlcError("a string cannot be used in an equation", node.span)
+        if isinstance(node, ast.EndMarker):
+            if _END not in ctx.loop:
+                raise MdlcError("'end' is only meaningful inside a subscript", node.span)
+            return fx.Num(float(ctx.loop[_END]))
         raise MdlcError("this expression is not supported here", node.span)
 
     def _comprehension(self, node: ast.ArrayComp, ctx: Ctx) -> Value:
@@ -713,6 +719,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         if op in ("+", "-", ".+", ".-"):
             o = op[-1]
             return _map2(lambda x, y: fx.add(x, y) if o == "+" else fx.sub(x, y), a, b, node.span)
+        if op == "^" and isinstance(a, list):
+            return self._matrix_power(a, b, node)
         if op in (".*", "./", ".^") or (op in ("/", "^") and not isinstance(b, list)):
             o = op[-1]
             return _map2(lambda x, y: _arith(o, x, y), a, b, node.span)
@@ -725,6 +733,27 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         if op in ("and", "or"):
             return _map2(lambda x, y: fx.Logic(op, x, y), a, b, node.span)
         raise MdlcError(f"operator '{op}' is not supported on these operands", node.span)
+
+    def _matrix_power(self, a: list, b: Value, node: ast.Binary) -> Value:
+        """A^n of a square matrix (MLS 10.6.4): the product A*A*...*A, the identity
+        for n = 0; '.^' is the element-wise power."""
+        shape = _shape(a)
+        if len(shape) != 2 or shape[0] != shape[1]:
+            raise MdlcError(f"'^' of an array needs a square matrix (this one is "
+                            f"{'x'.join(map(str, shape))}); use '.^' for the element-wise power",
+                            node.span)
+        n = self._structural_value(self._scalar(b, node.span), node.span) \
+            if not isinstance(b, list) else -1
+        if n != int(n) or n < 0:
+            raise MdlcError("the exponent of a matrix power must be an Integer >= 0 known at "
+                            "compile time", node.span)
+        if n == 0:
+            return [[fx.ONE if i == j else fx.ZERO for j in range(shape[0])]
+                    for i in range(shape[0])]
+        result: Value = a
+        for _ in range(int(n) - 1):
+            result = _matmul(result, a, node.span)  # type: ignore[arg-type]
+        return result
 
     def _call(self, node: ast.Call, ctx: Ctx) -> Value:
         name = node.func.dotted
@@ -888,20 +917,29 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         raise MdlcError(f"'{node.path}' has no element '{ident}'", ref.span)
 
     def _subscript(self, node, subs: tuple, ctx: Ctx, ref: ast.NameRef):
-        for sub in subs:
-            node = self._index_one(node, sub, ctx, ref)
-        return node
+        """x[s1, s2, ...]: s1 selects along the first dimension, s2 along the
+        second of every element s1 selected, and so on (x[:, j] is column j)."""
+        if not subs:
+            return node
+        picked, many = self._index_one(node, subs[0], ctx, ref)
+        if len(subs) == 1:
+            return picked
+        if many:
+            return [self._subscript(n, subs[1:], ctx, ref) for n in picked]
+        return self._subscript(picked, subs[1:], ctx, ref)
 
     def _index_one(self, node, sub, ctx: Ctx, ref: ast.NameRef):
+        """(what sub selects of node's first dimension, whether it is a list of
+        selected elements (':' or a vector of indices) rather than one)."""
         elements = node.elements if isinstance(node, ArrayInst) else node
         if not isinstance(elements, list):
             raise MdlcError(f"'{ref.dotted}' is not an array", ref.span)
         if isinstance(sub, ast.Colon):
-            return list(elements)
-        val = self.flatten(sub, ctx)
+            return list(elements), True
+        val = self.flatten(sub, ctx.with_loop(_END, len(elements)))  # `end`: this dimension's size
         if isinstance(val, fx.Num) and 1 <= val.value <= len(elements) \
                 and val.value == int(val.value):
-            return elements[int(val.value) - 1]  # a literal or for-index: the common case
+            return elements[int(val.value) - 1], False  # a literal or for-index: the common case
         indices = _flat_list(val) if isinstance(val, list) else [val]
         picked = []
         for e in indices:
@@ -910,7 +948,7 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 raise MdlcError(f"index {k:g} is out of range 1:{len(elements)} for "
                                 f"'{ref.dotted}'", sub.span)
             picked.append(elements[int(k) - 1])
-        return picked if isinstance(val, list) else picked[0]
+        return (picked, True) if isinstance(val, list) else (picked[0], False)
 
     def _node_value(self, node, ref: ast.NameRef) -> Value:
         if isinstance(node, list):
