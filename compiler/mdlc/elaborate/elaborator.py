@@ -209,6 +209,9 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         inst.expanded = exp
         inst.children = {}  # a variable has none: it gets no dict
         mod = inst.mod
+        # `model B = A(x = 3)`: B's modifiers, below the declaration's, above A's own
+        for m, scope in reversed(exp.short_mods):
+            mod = _merge(mod, _mod_from_ast(m, self._ctx(inst, scope)))
         for m, scope in reversed(exp.extends_mods):
             mod = _merge(mod, _mod_from_ast(m, self._ctx(inst, scope)))
         inst.mod = mod
