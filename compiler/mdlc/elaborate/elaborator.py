@@ -214,6 +214,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             mod = _merge(mod, _mod_from_ast(m, self._ctx(inst, scope)))
         for m, scope in reversed(exp.extends_mods):
             mod = _merge(mod, _mod_from_ast(m, self._ctx(inst, scope)))
+        if exp.kind == "record" and mod.binding is not None:
+            mod = self._record_binding(mod, exp)
         inst.mod = mod
         declared = exp.by_name
         for name, sub in mod.sub.items():
@@ -222,6 +224,56 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                 raise MdlcError(f"modifier '{name}' does not name an element of "
                                 f"'{inst.cls.qualified}'", sub.span,
                                 notes=_did_you_mean(name, declared))
+
+    def _record_binding(self, mod: Mod, exp: Expanded) -> Mod:
+        """`R r = R(5, b = 7)` or `R r = other`: the binding of a record becomes
+        one binding per field (MLS 12.6: the record constructor's inputs are the
+        fields in declaration order), below the field modifiers written out."""
+        from_binding = self._record_fields(mod.binding, mod.ctx, exp, mod.span)
+        if from_binding is None:
+            return mod  # a function returning a record, an if-expression, ...
+        outer = Mod(None, None, mod.flat, mod.each, mod.span, dict(mod.sub), mod.redeclare)
+        return _merge(outer, from_binding)
+
+    def _record_fields(self, b, ctx: Ctx | None, exp: Expanded, span: Span | None) -> Mod | None:
+        """The modifier `(field = value, ...)` a record value means, or None when
+        it is neither a record constructor call nor a record reference. A field
+        that is a record itself is split the same way, so the values given here
+        stay above the modifiers of the field's declaration."""
+        fields = [decl.name for decl, _ in exp.components if decl.variability != "constant"]
+        per_field: dict[str, ast.Expr] = {}
+        if isinstance(b, ast.Call) and ctx is not None and \
+                self._record_class(b.func.dotted, ctx) is not None:
+            if len(b.args) > len(fields):
+                raise MdlcError(f"the record constructor takes at most {len(fields)} "
+                                f"arguments, got {len(b.args)}", b.span)
+            per_field.update(zip(fields, b.args))
+            for name, arg in b.named_args:
+                if name not in fields:
+                    raise MdlcError(f"the record has no field '{name}'", arg.span,
+                                    notes=_did_you_mean(name, fields))
+                per_field[name] = arg
+        elif isinstance(b, ast.NameRef):
+            per_field = {name: ast.NameRef(b.parts + (ast.NamePart(name),), b.span)
+                         for name in fields}
+        else:
+            return None
+        out = Mod(span=span)
+        for name, arg in per_field.items():
+            decl, scope = exp.by_name[name]
+            inner = self._record_class(decl.type_name.dotted, Ctx(None, scope))
+            split = self._record_fields(arg, ctx, inner, arg.span) \
+                if inner is not None and not decl.dims else None
+            out.sub[name] = split if split is not None else Mod(binding=arg, ctx=ctx,
+                                                                 span=arg.span)
+        return out
+
+    def _record_class(self, name: str, ctx: Ctx) -> Expanded | None:
+        """The expanded record class `name` names where ctx looks it up (its
+        constructor), None for anything else (a function returning a record)."""
+        cls = self.lib.find(name, ctx.lexical)
+        exp = self.expand(cls) if cls is not None else None
+        return exp if exp is not None and exp.kind == "record" else None
 
     def _ctx(self, inst: Inst, scope: ClassNode) -> Ctx:
         """Ctx(inst, scope); consecutive uses mostly have the same scope, and a Ctx
