@@ -1025,21 +1025,45 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         """A reference such as `Constants.pi`: a constant declared in a class."""
         parts = [p.ident for p in ref.parts]
         for split in range(len(parts) - 1, 0, -1):
-            cls = self.lib.find(".".join(parts[:split]), ctx.lexical)
+            cls, mods = self._package_of(parts[:split], ctx)
             if cls is None:
                 continue
             if len(parts) - split != 1:
                 break
             exp = self.expand(cls)
-            decl, _ = exp.by_name.get(parts[split], (None, None))
-            if decl is None or decl.variability != "constant" or decl.modification is None \
-                    or decl.modification.binding is None:
+            name = parts[split]
+            decl, _ = exp.by_name.get(name, (None, None))
+            if decl is None or decl.variability != "constant":
+                break
+            # the package's modifiers (`package M = Base(y = 7)`, a redeclaration's
+            # `redeclare package Medium = Other(y = 7)`) before the declared binding
+            for m, scope in mods + list(reversed(exp.short_mods)):
+                value = _mod_from_ast(m, Ctx(None, scope)).sub.get(name)
+                if value is not None and value.binding is not None:
+                    return self.flatten(value.binding, Ctx(None, scope))
+            if decl.modification is None or decl.modification.binding is None:
                 break
             return self.flatten(decl.modification.binding, Ctx(None, cls))
         names = {c.name for c, _ in ctx.inst.expanded.components} if ctx.inst and \
             ctx.inst.expanded else set()
         raise MdlcError(f"unknown name '{ref.dotted}'", ref.span,
                         notes=_did_you_mean(parts[0], names | set(ctx.loop)))
+
+    def _package_of(self, parts: list[str], ctx: Ctx
+                    ) -> tuple[ClassNode | None, list[tuple[ast.Modification, ClassNode]]]:
+        """The class `a.b` names where ctx looks it up, with the modifiers of a
+        redeclaration: `Medium` in an instance given `redeclare package Medium =
+        Other(...)` is Other (MLS 7.3), not the declared default."""
+        sub = ctx.inst.mod.sub.get(parts[0]) if ctx.inst is not None else None
+        red = sub.redeclare if sub is not None else None
+        if red is None or ctx.inst is None or ctx.inst.cls is None or \
+                self.lib.find(parts[0], ctx.inst.cls) is None:
+            return self.lib.find(".".join(parts), ctx.lexical), []
+        cls = self.lib.lookup(red.type_name, red.lexical, red.span)
+        mods = [(red.class_mod, red.lexical)] if red.class_mod is not None else []
+        if len(parts) > 1:
+            return self.lib.find(".".join(parts[1:]), cls), []
+        return cls, mods
 
     # ------------------------------------------------------------ equations
 
