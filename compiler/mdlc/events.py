@@ -76,7 +76,9 @@ def _when_equations(whens: list[WhenClause]) -> tuple[list[WhenClause], list[fx.
     are sorted and solved with the continuous ones in every pass: a value computed
     in one clause is seen by the others, and by reinit, at the same event instant.
     Returned: the clauses with each condition replaced by its activity and the
-    assign actions removed, every element (in $when order), the equations."""
+    assign actions removed, every element (in $when order), the equations (kind
+    'when initial' for a variable a branch may assign at the initialization,
+    else 'when': then it is d = pre(d) there)."""
     elements: list[fx.Expr] = []
     clauses = []
     equations = []
@@ -84,6 +86,7 @@ def _when_equations(whens: list[WhenClause]) -> tuple[list[WhenClause], list[fx.
         earlier: fx.Expr | None = None  # some earlier branch of this clause is active
         branches = []
         values: dict[str, list[tuple[fx.Expr, fx.Expr, Span | None]]] = {}
+        at_initialization: set[str] = set()  # targets of a branch that may fire there
         for branch in clause.branches:
             parts = branch.elements or (branch.condition,)
             rising: fx.Expr | None = None
@@ -97,9 +100,12 @@ def _when_equations(whens: list[WhenClause]) -> tuple[list[WhenClause], list[fx.
             assert rising is not None
             active = rising if earlier is None else fx.Logic("and", rising, fx.Not(earlier))
             earlier = rising if earlier is None else fx.Logic("or", earlier, rising)
+            may_fire = any(_fires_at_initialization(p) for p in parts)
             for action in branch.actions:
                 if action.kind == "assign":
                     assert action.value is not None
+                    if may_fire:
+                        at_initialization.add(action.target)
                     values.setdefault(action.target, []).append(
                         (active, action.value, action.span or branch.span or clause.span))
             kept = tuple(a for a in branch.actions if a.kind != "assign")
@@ -110,15 +116,17 @@ def _when_equations(whens: list[WhenClause]) -> tuple[list[WhenClause], list[fx.
             for active, case, _ in reversed(cases):
                 value = fx.If(active, case, value)
             span = cases[0][2] or clause.span
-            equations.append(FlatEquation(fx.Var(target), value, clause.origin, span, "when"))
+            kind = "when initial" if target in at_initialization else "when"
+            equations.append(FlatEquation(fx.Var(target), value, clause.origin, span, kind))
     return clauses, elements, equations
 
 
 def _fires_at_initialization(element: fx.Expr) -> bool:
-    """An element that reads initial() or a sample() can become true at the
-    initialization (MLS 8.6)."""
-    return any(v.name == INITIAL_MEMORY or v.name.startswith("$sample[")
-               for v in fx.variables(element))
+    """Only `initial()` itself (MLS 8.6: `when initial()`, `when {..., initial(),
+    ...}`; not foo(initial()) or `initial() and c`) and a sample() with an
+    instant at the start time can become true at the initialization."""
+    return element == fx.Var(INITIAL_MEMORY) or any(v.name.startswith("$sample[")
+                                                    for v in fx.variables(element))
 
 
 def _when_assigned(flat: FlatModel, whens: list[WhenClause]) -> list[str]:

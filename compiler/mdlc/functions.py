@@ -483,6 +483,8 @@ def _when(w, rewrite):
         actions = tuple(replace(a, value=rewrite(a.value, a.span or b.span, w.origin))
                         for a in b.actions)
         branches.append(replace(b, condition=rewrite(b.condition, b.span, w.origin),
+                                elements=tuple(rewrite(e, b.span, w.origin)
+                                               for e in b.elements),
                                 actions=actions))
     return replace(w, branches=tuple(branches))
 

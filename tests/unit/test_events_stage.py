@@ -142,7 +142,7 @@ def test_memory_names_for_pre_sample_initial():
     # n = if <active> then pre(n) + 1 else pre(n)
     assert [a.kind for a in b0.actions] == ["reinit"]
     assert b0.actions[0].value == Neg(BinOp("*", Var("e"), Var("$pre(v)")))
-    when_eqs = [e for e in out.equations if e.kind == "when"]
+    when_eqs = [e for e in out.equations if e.kind.startswith("when")]
     assert [(e.lhs, e.rhs) for e in when_eqs] == [
         (Var("n"), If(b0.condition, BinOp("+", Var("$pre(n)"), Num(1.0)), Var("$pre(n)"))),
         (Var("hs"), If(b1.condition, Var("h"), Var("$pre(hs)")))]

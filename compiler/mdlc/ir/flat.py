@@ -104,7 +104,7 @@ class FlatEquation:
     rhs: Expr
     origin: str  # 'R1' (component path) or '' for the top model
     span: Span
-    kind: str = "terminal"  # 'terminal' | 'user' | 'signal' | 'initial'
+    kind: str = "terminal"  # 'terminal' | 'user' | 'signal' | 'initial' | 'when' | 'when initial'
 
 
 @dataclass(frozen=True, slots=True)

@@ -200,7 +200,7 @@ def _check_when_assigned(equations: list[Equation], when_assigned: list[str],
     if not assigned:
         return
     for eq in equations:
-        if eq.kind == "when":
+        if eq.kind.startswith("when"):
             continue  # the when-clause's own equation
         keys = _variable_keys(eq)
         mine = sorted(name for name, _ in keys if name in assigned)
@@ -691,8 +691,8 @@ def _initialization(model: CausalModel, eqs: Equations, ode_eqs: list[Equation],
         _check_parameters_determined(init_params, set(), variables)
         return
     # a when-assigned variable an initial equation determines: its when-equation
-    # (`d = pre(d)` while initializing) gives way, so the initial equation sets d
-    # (and pre(d) with it, MLS 8.6)
+    # (`d = pre(d)` while initializing, no branch can fire there) gives way, so the
+    # initial equation sets d (and pre(d) with it, MLS 8.6)
     in_init = {name for e in init for name, _ in _variable_keys(e)}
     kept = [k for k, e in enumerate(ode_eqs) if not (e.kind == "when" and isinstance(e.lhs, fx.Var)
                                                      and e.lhs.name in in_init)]
