@@ -236,8 +236,13 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         inst.expanded = exp
         inst.children = {}  # a variable has none: it gets no dict
         mod = inst.mod
+        # `model B = A(x = 3)`: B's modifiers, below the declaration's, above A's own
+        for m, scope in reversed(exp.short_mods):
+            mod = _merge(mod, _mod_from_ast(m, self._ctx(inst, scope)))
         for m, scope in reversed(exp.extends_mods):
             mod = _merge(mod, _mod_from_ast(m, self._ctx(inst, scope)))
+        if exp.kind == "record" and mod.binding is not None:
+            mod = self._record_binding(mod, exp)
         inst.mod = mod
         declared = exp.by_name
         for name, sub in mod.sub.items():
@@ -246,6 +251,56 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
                 raise MdlcError(f"modifier '{name}' does not name an element of "
                                 f"'{inst.cls.qualified}'", sub.span,
                                 notes=_did_you_mean(name, declared))
+
+    def _record_binding(self, mod: Mod, exp: Expanded) -> Mod:
+        """`R r = R(5, b = 7)` or `R r = other`: the binding of a record becomes
+        one binding per field (MLS 12.6: the record constructor's inputs are the
+        fields in declaration order), below the field modifiers written out."""
+        from_binding = self._record_fields(mod.binding, mod.ctx, exp, mod.span)
+        if from_binding is None:
+            return mod  # a function returning a record, an if-expression, ...
+        outer = Mod(None, None, mod.flat, mod.each, mod.span, dict(mod.sub), mod.redeclare)
+        return _merge(outer, from_binding)
+
+    def _record_fields(self, b, ctx: Ctx | None, exp: Expanded, span: Span | None) -> Mod | None:
+        """The modifier `(field = value, ...)` a record value means, or None when
+        it is neither a record constructor call nor a record reference. A field
+        that is a record itself is split the same way, so the values given here
+        stay above the modifiers of the field's declaration."""
+        fields = [decl.name for decl, _ in exp.components if decl.variability != "constant"]
+        per_field: dict[str, ast.Expr] = {}
+        if isinstance(b, ast.Call) and ctx is not None and \
+                self._record_class(b.func.dotted, ctx) is not None:
+            if len(b.args) > len(fields):
+                raise MdlcError(f"the record constructor takes at most {len(fields)} "
+                                f"arguments, got {len(b.args)}", b.span)
+            per_field.update(zip(fields, b.args))
+            for name, arg in b.named_args:
+                if name not in fields:
+                    raise MdlcError(f"the record has no field '{name}'", arg.span,
+                                    notes=_did_you_mean(name, fields))
+                per_field[name] = arg
+        elif isinstance(b, ast.NameRef):
+            per_field = {name: ast.NameRef(b.parts + (ast.NamePart(name),), b.span)
+                         for name in fields}
+        else:
+            return None
+        out = Mod(span=span)
+        for name, arg in per_field.items():
+            decl, scope = exp.by_name[name]
+            inner = self._record_class(decl.type_name.dotted, Ctx(None, scope))
+            split = self._record_fields(arg, ctx, inner, arg.span) \
+                if inner is not None and not decl.dims else None
+            out.sub[name] = split if split is not None else Mod(binding=arg, ctx=ctx,
+                                                                 span=arg.span)
+        return out
+
+    def _record_class(self, name: str, ctx: Ctx) -> Expanded | None:
+        """The expanded record class `name` names where ctx looks it up (its
+        constructor), None for anything else (a function returning a record)."""
+        cls = self.lib.find(name, ctx.lexical)
+        exp = self.expand(cls) if cls is not None else None
+        return exp if exp is not None and exp.kind == "record" else None
 
     def _ctx(self, inst: Inst, scope: ClassNode) -> Ctx:
         """Ctx(inst, scope); consecutive uses mostly have the same scope, and a Ctx
@@ -765,8 +820,10 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
             return node.value
         if isinstance(node, ast.StringLit):
             raise MdlcError("a string cannot be used in an equation", node.span)
-        if isinstance(node, ast.EndMarker) and _END in ctx.loop:
-            return fx.Num(ctx.loop[_END])
+        if isinstance(node, ast.EndMarker):
+            if _END not in ctx.loop:
+                raise MdlcError("'end' is only meaningful inside a subscript", node.span)
+            return fx.Num(float(ctx.loop[_END]))
         if isinstance(node, ast.FunctionPartial):
             raise MdlcError("functions as arguments (`function f(...)`, MLS 12.4.2) are not "
                             "supported", node.span)
@@ -847,6 +904,8 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         if op in ("+", "-", ".+", ".-"):
             o = op[-1]
             return _map2(lambda x, y: fx.add(x, y) if o == "+" else fx.sub(x, y), a, b, node.span)
+        if op == "^" and isinstance(a, list):
+            return self._matrix_power(a, b, node)
         if op in (".*", "./", ".^") or (op in ("/", "^") and not isinstance(b, list)):
             o = op[-1]
             return _map2(lambda x, y: _arith(o, x, y), a, b, node.span)
@@ -859,6 +918,27 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         if op in ("and", "or"):
             return _map2(lambda x, y: fx.Logic(op, x, y), a, b, node.span)
         raise MdlcError(f"operator '{op}' is not supported on these operands", node.span)
+
+    def _matrix_power(self, a: list, b: Value, node: ast.Binary) -> Value:
+        """A^n of a square matrix (MLS 10.6.4): the product A*A*...*A, the identity
+        for n = 0; '.^' is the element-wise power."""
+        shape = _shape(a)
+        if len(shape) != 2 or shape[0] != shape[1]:
+            raise MdlcError(f"'^' of an array needs a square matrix (this one is "
+                            f"{'x'.join(map(str, shape))}); use '.^' for the element-wise power",
+                            node.span)
+        n = self._structural_value(self._scalar(b, node.span), node.span) \
+            if not isinstance(b, list) else -1
+        if n != int(n) or n < 0:
+            raise MdlcError("the exponent of a matrix power must be an Integer >= 0 known at "
+                            "compile time", node.span)
+        if n == 0:
+            return [[fx.ONE if i == j else fx.ZERO for j in range(shape[0])]
+                    for i in range(shape[0])]
+        result: Value = a
+        for _ in range(int(n) - 1):
+            result = _matmul(result, a, node.span)  # type: ignore[arg-type]
+        return result
 
     def _call(self, node: ast.Call, ctx: Ctx) -> Value:
         name = node.func.dotted
@@ -1032,22 +1112,31 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         raise MdlcError(f"'{node.path}' has no element '{ident}'", ref.span)
 
     def _subscript(self, node, subs: tuple, ctx: Ctx, ref: ast.NameRef):
-        for sub in subs:
-            node = self._index_one(node, sub, ctx, ref)
-        return node
+        """x[s1, s2, ...]: s1 selects along the first dimension, s2 along the
+        second of every element s1 selected, and so on (x[:, j] is column j)."""
+        if not subs:
+            return node
+        picked, many = self._index_one(node, subs[0], ctx, ref)
+        if len(subs) == 1:
+            return picked
+        if many:
+            return [self._subscript(n, subs[1:], ctx, ref) for n in picked]
+        return self._subscript(picked, subs[1:], ctx, ref)
 
     def _index_one(self, node, sub, ctx: Ctx, ref: ast.NameRef):
+        """(what sub selects of node's first dimension, whether it is a list of
+        selected elements (':' or a vector of indices) rather than one)."""
         elements = node.elements if isinstance(node, ArrayInst) else node
         if not isinstance(elements, list):
             raise MdlcError(f"'{ref.dotted}' is not an array", ref.span)
         if isinstance(sub, ast.Colon):
-            return list(elements)
+            return list(elements), True
         if not isinstance(sub, (ast.Number, ast.NameRef)) and _has_end(sub):
             ctx = ctx.with_loop(_END, float(len(elements)))  # `end`: this dimension's size
         val = self.flatten(sub, ctx)
         if isinstance(val, fx.Num) and 1 <= val.value <= len(elements) \
                 and val.value == int(val.value):
-            return elements[int(val.value) - 1]  # a literal or for-index: the common case
+            return elements[int(val.value) - 1], False  # a literal or for-index: the common case
         indices = _flat_list(val) if isinstance(val, list) else [val]
         picked = []
         for e in indices:
@@ -1056,7 +1145,7 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
                 raise MdlcError(f"index {k:g} is out of range 1:{len(elements)} for "
                                 f"'{ref.dotted}'", sub.span)
             picked.append(elements[int(k) - 1])
-        return picked if isinstance(val, list) else picked[0]
+        return (picked, True) if isinstance(val, list) else (picked[0], False)
 
     def _node_value(self, node, ref: ast.NameRef) -> Value:
         if isinstance(node, list):
@@ -1079,7 +1168,7 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         `pi` after `import Modelica.Constants.pi` (or `.*`)."""
         parts = [p.ident for p in ref.parts]
         for split in range(len(parts) - 1, 0, -1):
-            cls = self._find_class(".".join(parts[:split]), ctx.lexical)
+            cls, mods = self._package_of(parts[:split], ctx)
             if cls is None:
                 continue
             if len(parts) - split != 1:
@@ -1087,7 +1176,7 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
             enum = self._enumeration(cls)
             if enum is not None:
                 return self._enum_literal(enum, parts[split], ref.span)
-            value = self._constant_of(cls, parts[split])
+            value = self._constant_of(cls, parts[split], mods)
             if value is None:
                 break
             return value
@@ -1100,11 +1189,20 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         raise MdlcError(f"unknown name '{ref.dotted}'", ref.span,
                         notes=_did_you_mean(parts[0], names | set(ctx.loop)))
 
-    def _constant_of(self, cls: ClassNode, name: str) -> Value | None:
+    def _constant_of(self, cls: ClassNode, name: str,
+                     mods: list[tuple[ast.Modification, ClassNode]] = ()) -> Value | None:
+        """The value of constant `name` of class cls: the package's modifiers
+        (`package M = Base(y = 7)`, a redeclaration's `redeclare package Medium =
+        Other(y = 7)`) before the declared binding."""
         exp = self.expand(cls)
         decl, _ = exp.by_name.get(name, (None, None))
-        if decl is None or decl.variability != "constant" or decl.modification is None \
-                or decl.modification.binding is None:
+        if decl is None or decl.variability != "constant":
+            return None
+        for m, scope in list(mods) + list(reversed(exp.short_mods)):
+            value = _mod_from_ast(m, Ctx(None, scope)).sub.get(name)
+            if value is not None and value.binding is not None:
+                return self.flatten(value.binding, Ctx(None, scope))
+        if decl.modification is None or decl.modification.binding is None:
             return None
         return self.flatten(decl.modification.binding, Ctx(None, cls))
 
@@ -1124,6 +1222,22 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
                     return value
             scope = scope.parent
         return None
+
+    def _package_of(self, parts: list[str], ctx: Ctx
+                    ) -> tuple[ClassNode | None, list[tuple[ast.Modification, ClassNode]]]:
+        """The class `a.b` names where ctx looks it up, with the modifiers of a
+        redeclaration: `Medium` in an instance given `redeclare package Medium =
+        Other(...)` is Other (MLS 7.3), not the declared default."""
+        sub = ctx.inst.mod.sub.get(parts[0]) if ctx.inst is not None else None
+        red = sub.redeclare if sub is not None else None
+        if red is None or ctx.inst is None or ctx.inst.cls is None or \
+                self.lib.find(parts[0], ctx.inst.cls) is None:
+            return self._find_class(".".join(parts), ctx.lexical), []
+        cls = self.lib.lookup(red.type_name, red.lexical, red.span)
+        mods = [(red.class_mod, red.lexical)] if red.class_mod is not None else []
+        if len(parts) > 1:
+            return self.lib.find(".".join(parts[1:]), cls), []
+        return cls, mods
 
     # ------------------------------------------------------------ equations
 
