@@ -648,8 +648,8 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         exp = self.expand(cls)
         for c, _ in exp.components:
             if c.stream:
-                raise MdlcError(f"stream connectors are not supported ('{c.name}' of "
-                                f"'{cls.qualified}' is a stream variable)", c.span)
+                raise MdlcError("stream connectors are not supported (stream variables, MLS "
+                                f"chapter 15: '{c.name}' of '{cls.qualified}')", c.span)
         flows = [(c, s) for c, s in exp.components if c.flow]
         others = [(c, s) for c, s in exp.components if not c.flow and c.variability is None]
         if not flows:

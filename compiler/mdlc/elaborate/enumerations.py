@@ -66,7 +66,9 @@ class Enumerations:
                                    None, None, ast.Enumeration(literals, False, span))
             cd = ast.ClassDef(name, "type", False, False, "", (), (), (), (), (), (), (), None,
                               short, span)
-            self.builtin_enums[name] = ClassNode(name, name, self.lib.root, [cd])
+            node = ClassNode(name, name, self.lib.root)
+            node.defs.append(cd)  # not a library file: its definition is given here
+            self.builtin_enums[name] = node
         return self.builtin_enums[name]
 
     def _find_class(self, name: str, scope: ClassNode) -> ClassNode | None:
