@@ -30,7 +30,8 @@ from .connections import Connections, multibody_marker
 from .instances import (_NO_MOD, _NOT_AN_INSTANCE, ArrayInst, Ctx, Expanded, Inst, Mod, Node,
                         Redeclare, _containers, _merge, _mod_from_ast)
 from .user_functions import UserFunctions, _Signature
-from .values import (_INTEGER_DIVISION, _PARAMETRIC, Value, _and, _arith, _der, _did_you_mean,
+from ..ir.ast_print import format_expr
+from .values import (_INTEGER_DIVISION, _PARAMETRIC, DivisionByZero, Value, _and, _arith, _der, _did_you_mean,
                      _filled, _flat_list, _is_parametric, _map1, _map2, _matmul, _pairs,
                      _shape)
 
@@ -601,9 +602,24 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                             "depends on time", span)
         try:
             return fx.evaluate(e, lookup, 0.0, lambda f, a: self._run_function(f, a, span))
-        except (ZeroDivisionError, ValueError, OverflowError, TypeError) as err:
+        except ZeroDivisionError:
+            # name the divisor, not the desugared text (div(a, b) is built of floor(a / b))
+            divisor = self._zero_divisor(e, lookup)
+            said = f": '{fx.to_text(divisor)}' is 0" if divisor is not None else ""
+            raise MdlcError(f"division by zero in this expression{said}", span) from None
+        except (ValueError, OverflowError, TypeError) as err:
             raise MdlcError(f"cannot evaluate {fx.to_text(e)}: {err}", span) from None
 
+
+    def _zero_divisor(self, e: fx.Expr, lookup) -> fx.Expr | None:
+        for n in fx.walk(e):
+            if type(n) is fx.BinOp and n.op == "/":
+                try:
+                    if fx.evaluate(n.right, lookup) == 0.0:
+                        return n.right
+                except (ArithmeticError, ValueError, TypeError, MdlcError):
+                    pass
+        return None
 
     def _mark_structural(self, e: fx.Expr) -> None:
         for v in fx.variables(e):
@@ -635,11 +651,23 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         # the most frequent nodes first
         if isinstance(node, ast.NameRef):
             return self._name(node, ctx)
-        if isinstance(node, ast.Number):
-            return fx.Num(float(node.value))
         if isinstance(node, ast.Binary):
-            return self._binary(node, self.flatten(node.left, ctx),
-                                self.flatten(node.right, ctx))
+            left, right = self.flatten(node.left, ctx), self.flatten(node.right, ctx)
+            try:
+                out = self._binary(node, left, right)
+            except DivisionByZero:
+                raise MdlcError(f"division by zero in '{format_expr(node)}'", node.span) from None
+            if type(out) is fx.Num and not math.isfinite(out.value):
+                # only an overflow makes a non-finite number of finite ones
+                raise MdlcError(f"'{format_expr(node)}' overflows: its value "
+                                f"{out.value} is not a finite number", node.span)
+            return out
+        if isinstance(node, ast.Number):
+            value = float(node.value)
+            if not math.isfinite(value):
+                raise MdlcError("this number is too large for a Real "
+                                "(at most about 1.8e308)", node.span)
+            return fx.Num(value)
         if isinstance(node, ast.Call):
             return self._call(node, ctx)
         if isinstance(node, ast.Unary):
@@ -653,9 +681,19 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             return fx.Num(1.0 if node.value else 0.0)
         f = lambda n: self.flatten(n, ctx)  # noqa: E731
         if isinstance(node, ast.IfExpr):
+            # a constant condition selects its branch before the others are
+            # flattened: `if n > 0 then x/n else 0` with the constant n = 0 is no
+            # division by zero
+            conds = [self._scalar(f(cond), cond.span) for cond, _ in node.branches]
+            for c, (_, value) in zip(conds, node.branches):
+                if type(c) is not fx.Num:
+                    break
+                if c.value:
+                    return f(value)
+            else:
+                return f(node.else_value)
             out = f(node.else_value)
-            for cond, value in reversed(node.branches):
-                c = self._scalar(f(cond), cond.span)
+            for c, (cond, value) in reversed(list(zip(conds, node.branches))):
                 out = _map2(lambda a, b, c=c: fx.If(c, a, b), f(value), out, node.span)
             return out
         if isinstance(node, ast.ArrayLit):
@@ -772,7 +810,10 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             return _map1(lambda e: fx.Call("floor", (e,)), f(args[0]))
         if name in ("div", "mod", "rem"):
             self._nargs(node, 2)
-            return _map2(_INTEGER_DIVISION[name], f(args[0]), f(args[1]), node.span)
+            try:
+                return _map2(_INTEGER_DIVISION[name], f(args[0]), f(args[1]), node.span)
+            except DivisionByZero:
+                raise MdlcError(f"division by zero in '{format_expr(node)}'", node.span) from None
         if name == "abs" and len(args) == 1:
             return _map1(lambda e: fx.Call("abs", (e,)), f(args[0]))
         if name in fx.FUNCTIONS:
@@ -1073,8 +1114,11 @@ class Elaborator(UserFunctions, Algorithms, Connections):
     # ------------------------------------------------------------ annotation
 
     def _experiment(self, cls: ClassNode) -> Experiment:
+        """experiment(StartTime, StopTime, Interval, Tolerance), each value checked
+        where it is written: the simulator would refuse it without a position."""
         ann = cls.ast.annotation
         values: dict[str, float] = {}
+        spans: dict[str, Span] = {}
         if ann is not None:
             for arg in ann.modification.arguments:
                 if arg.name == ("experiment",) and arg.modification is not None:
@@ -1083,12 +1127,25 @@ class Elaborator(UserFunctions, Algorithms, Connections):
                         if m is not None and m.binding is not None:
                             e = self._scalar(self.flatten(m.binding, Ctx(None, cls)), sub.span)
                             values[sub.name[0]] = self.eval_number(e, sub.span)
+                            spans[sub.name[0]] = sub.span
+        for name, value in values.items():
+            if not math.isfinite(value):
+                raise MdlcError(f"experiment {name} must be a finite number, got {value}",
+                                spans[name])
         start = values.get("StartTime", 0.0)
         stop = values.get("StopTime", 1.0)
         if stop <= start:
             raise MdlcError(f"experiment StopTime ({stop:g}) must be after StartTime "
-                            f"({start:g})", ann.span if ann else None)
-        return Experiment(start, stop, values.get("Interval"), values.get("Tolerance", 1e-6))
+                            f"({start:g})", spans.get("StopTime", spans.get("StartTime")))
+        interval = values.get("Interval")
+        if interval is not None and interval <= 0:
+            raise MdlcError(f"experiment Interval must be positive, got {interval:g}",
+                            spans["Interval"])
+        tolerance = values.get("Tolerance", 1e-6)
+        if not 0 < tolerance < 1:
+            raise MdlcError(f"experiment Tolerance must lie between 0 and 1 (a relative "
+                            f"error), got {tolerance:g}", spans["Tolerance"])
+        return Experiment(start, stop, interval, tolerance)
 
 
 def _modified(parent_mod: Mod, decl: ast.Component) -> bool:

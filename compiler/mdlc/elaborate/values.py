@@ -64,14 +64,22 @@ def _der(e: fx.Expr) -> fx.Expr:
     return fx.time_derivative(e)
 
 
+class DivisionByZero(ArithmeticError):
+    """A division whose divisor is the constant zero (the caller knows where)."""
+
+
 def _arith(op: str, a: fx.Expr, b: fx.Expr) -> fx.Expr:
-    if isinstance(a, fx.Num) and isinstance(b, fx.Num):
+    if op == "/" and type(b) is fx.Num and b.value == 0.0:
+        # an error at compile time, as Modelica tools report a constant divisor
+        # of zero, never a folded inf or NaN (docs/robustness-compiler.md)
+        raise DivisionByZero()
+    if type(a) is fx.Num and type(b) is fx.Num:
         x, y = a.value, b.value
-        try:  # folded as fx.evaluate computes a BinOp
+        try:  # exactly as IEEE 754 (and fx.evaluate) computes a BinOp
             return fx.Num(x + y if op == "+" else x - y if op == "-" else x * y if op == "*"
-                          else x / y if op == "/" else x ** y)
-        except (ZeroDivisionError, OverflowError, ValueError):
-            pass
+                          else x / y if op == "/" else math.pow(x, y))
+        except (OverflowError, ValueError):
+            pass  # pow's overflow or a complex result: left to run time, as C's pow does
     if op == "*":
         return fx.mul(a, b)
     if op == "/" and isinstance(b, fx.Num) and b.value == 1.0:

@@ -257,7 +257,7 @@ def _text(e: Expr, outer: int) -> str:
         return f"({s})" if p < outer else s
     if t is Num:
         v = e.value  # type: ignore[union-attr]
-        return repr(int(v)) if v == int(v) and abs(v) < 1e15 else repr(v)
+        return repr(int(v)) if abs(v) < 1e15 and v == int(v) else repr(v)  # inf, nan: repr
     if t is Time:
         return "time"
     if t is Neg:
@@ -285,7 +285,13 @@ def _is(e: Expr, value: float) -> bool:
     return type(e) is Num and e.value == value  # type: ignore[union-attr]
 
 
+# Two numbers fold exactly as IEEE 754 computes them (Python floats do, inf and
+# NaN included); x + 0 -> x and 0 * x -> 0 are kept for expressions only, where
+# they are the usual symbolic simplifications.
+
 def add(a: Expr, b: Expr) -> Expr:
+    if type(a) is Num and type(b) is Num:
+        return Num(a.value + b.value)  # type: ignore[union-attr]
     if _is(a, 0.0):
         return b
     if _is(b, 0.0):
@@ -296,6 +302,8 @@ def add(a: Expr, b: Expr) -> Expr:
 
 
 def sub(a: Expr, b: Expr) -> Expr:
+    if type(a) is Num and type(b) is Num:
+        return Num(a.value - b.value)  # type: ignore[union-attr]
     if _is(b, 0.0):
         return a
     if _is(a, 0.0):
@@ -304,6 +312,8 @@ def sub(a: Expr, b: Expr) -> Expr:
 
 
 def mul(a: Expr, b: Expr) -> Expr:
+    if type(a) is Num and type(b) is Num:
+        return Num(a.value * b.value)  # type: ignore[union-attr]  # 0 * inf is NaN
     if _is(a, 0.0) or _is(b, 0.0):
         return ZERO
     if _is(a, 1.0):

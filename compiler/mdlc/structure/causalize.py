@@ -38,6 +38,7 @@ from ..ir.source import Diagnostic, MdlcError
 from .blt import block_lower_triangular
 from .matching import maximum_matching, preferred_matching, unmatched_report
 from .pantelides import StructuralSingularity, dummy_derivatives, pantelides
+from .singular import constant_rank
 
 DEFAULT_PRIORITY = 5  # between the normal tree's natural (0) and dependent (10) stores
 HIGHER_DERIVATIVE_PRIORITY = 100  # der(der(x)) and above: always the first dummies
@@ -507,13 +508,36 @@ def _sort(equations: list[Equation], eq_keys: list[set[tuple[str, int]]],
             eq = equations[members[0]]
             unknown = fx.Var(*unknowns[eq_to_var[members[0]]])
             sol = solve_linear(fx.sub(eq.lhs, eq.rhs), unknown)
+            if sol is None:
+                _check_constant_rank((eq,), (unknown,), what)
             blocks.append(Block((unknown,), (eq,), sol, sol is not None))
         else:
             beqs = tuple(equations[e] for e in members)
             bvars = tuple(fx.Var(*unknowns[eq_to_var[e]]) for e in members)
             linear = _block_is_linear(beqs, [eq_keys[e] for e in members], bvars)
+            if linear:
+                _check_constant_rank(beqs, bvars, what)
             blocks.append(Block(bvars, beqs, None, linear))
     return blocks
+
+
+def _check_constant_rank(equations: tuple[Equation, ...], unknowns: tuple[fx.Var, ...],
+                         what: str) -> None:
+    """A linear block whose coefficients are numbers and singular is an error
+    here, not a variable turned inf at run time (structure/singular.py)."""
+    rank = constant_rank(equations, unknowns, linear_coefficients)
+    if rank is None or rank == len(unknowns):
+        return
+    n = len(unknowns)
+    names = ", ".join(fx.to_text(u) for u in unknowns[:20]) + (", ..." if n > 20 else "")
+    where = what.replace("the ", "", 1)
+    head = (f"a singular equation in the {where}: the coefficient of {names} is 0, so it "
+            f"does not determine {names}"
+            if n == 1 else
+            f"{n} singular linear equations in the {where}: their constant coefficients "
+            f"have rank {rank}, not {n}, so they do not determine {names}")
+    notes = tuple("  " + _describe(eq) for eq in equations[:12])
+    raise MdlcError([Diagnostic(equations[0].span, head, notes=notes)])
 
 
 def _block_is_linear(equations: tuple[Equation, ...], eq_keys: list[set[tuple[str, int]]],
