@@ -9,7 +9,8 @@ Boolean values are doubles in model.c, as in v[]):
 
 * an algorithm function: its statements printed from the statement IR
   (assignments, if, for, while, return, break; a failed assert reports a
-  warning), expressions by `c_expression`. Locals are mangled (`l_<name>`),
+  warning; a call running more than LOOP_LIMIT loop iterations reports an error
+  and returns NaN, which stops the run), expressions by `c_expression`. Locals are mangled (`l_<name>`),
   never raw model text.
 * an `external "C"` function: a wrapper that converts the arguments (Integer
   and Boolean -> int) and calls the C function; a void C function gets its
@@ -45,6 +46,11 @@ _MODEL_C_NAMES = re.compile(
     r"[A-Z]_\w*|mdlc_\w*|MDLC_\w*)$")
 
 _MATH = {"abs": "fabs", "min": "fmin", "max": "fmax"}
+
+# loop iterations (every while and for body, nested ones included) one call of a
+# user function may run before it is stopped: far more than a real function
+# needs, and about a second of the simplest loop
+LOOP_LIMIT = 100_000_000
 
 BUILD_KEYS = ("include_directories", "library_directories", "libraries", "sources")
 
@@ -110,6 +116,7 @@ class _Body:
                       for p in f.inputs + f.outputs + f.protected}
         self.indices: list[str] = []
         self.lines: list[str] = []
+        self.counts_loops = False  # a loop was printed: the body needs mdlc_iterations
 
     def expr(self, e: Expr) -> str:
         return c_expression(e, self.local, self.c_names, self.where)
@@ -135,6 +142,7 @@ class _Body:
                 self._for(s, depth)
             elif isinstance(s, WhileStatement):
                 self.lines.append(f"{pad}while ({self.expr(s.condition)}) {{")
+                self._count_iteration(depth + 1)
                 self.statements(s.body, depth + 1)
                 self.lines.append(f"{pad}}}")
             elif isinstance(s, Return):
@@ -166,10 +174,26 @@ class _Body:
         self.local[s.index] = index
         self.lines.append(f"{pad}    for ({index} = {start}; step_{n} > 0.0 ? "
                           f"{index} <= stop_{n} : {index} >= stop_{n}; {index} += step_{n}) {{")
+        self._count_iteration(depth + 2)
         self.statements(s.body, depth + 2)
         self.lines.append(f"{pad}    }}")
         self.lines.append(f"{pad}}}")
         del self.local[s.index]
+
+    def _count_iteration(self, depth: int) -> None:
+        """Every loop body counts the call's iterations: past LOOP_LIMIT the call
+        reports an error naming the function and returns NaN, which stops the
+        run (the simulator refuses a NaN value), instead of never returning."""
+        pad = "    " * depth
+        self.counts_loops = True
+        message = (f"function {self.f.name}{_location(self.f)}: more than {LOOP_LIMIT} loop "
+                   "iterations in one call (an endless while loop?); stopped")
+        self.lines.append(f"{pad}if (++mdlc_iterations > {LOOP_LIMIT}LL) {{")
+        self.lines.append(f"{pad}    mdlc_stopped = 1;")
+        self.lines.append(f"{pad}    mdlc_report(MDLC_ERROR, "
+                          f"{c_string(truncate(message, 1000).replace('%', '%%'))});")
+        self.lines.append(f"{pad}    return NAN;")
+        self.lines.append(f"{pad}}}")
 
 
 def _signature(f: FlatFunction, c_name: str, local: dict[str, str]) -> str:
@@ -191,6 +215,12 @@ def _algorithm_function(f: FlatFunction, c_name: str, c_names: dict[str, str]) -
         init = body.expr(p.default) if p.default is not None else "0.0"
         decls.append(f"    double {body.local[p.name]} = {init};")
     decls += [f"    double {i};" for i in body.indices]
+    if body.counts_loops:
+        # once stopped, later calls (the event search, Newton) fail at once
+        decls.append("    static int mdlc_stopped = 0;")
+        decls.append("    long long mdlc_iterations = 0;")
+        decls.append("    if (mdlc_stopped)")
+        decls.append("        return NAN;")
     # not every input, output or protected variable need be read
     decls += [f"    (void){body.local[p.name]};" for p in f.inputs + f.outputs + f.protected]
     lines = [f"/* function {c_comment(f.name)}{c_comment(_location(f))} */",
