@@ -16,13 +16,14 @@ from __future__ import annotations
 import hashlib
 import json
 import os
+import re
 import shutil
 import subprocess
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from .ir.source import MdlcError
+from .ir.source import MdlcError, Span
 
 WARNINGS = ["-std=c99", "-Wall", "-Wextra", "-Werror", "-pedantic"]
 CFLAGS = WARNINGS + ["-O2"]  # the runtime: small, hot
@@ -73,12 +74,62 @@ def _cc() -> str:
     return cc
 
 
-def _run(cmd: list[str], what: str, user_code: bool = False) -> None:
+def _run(cmd: list[str], what: str, user_code: bool = False,
+         ext: "ExternalBuild | None" = None) -> None:
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
+        if ext is not None:
+            found = _external_failure(proc.stderr, ext)
+            if found is not None:
+                raise found
         why = "check the C code of the model's external functions" if user_code else \
             "this is a bug in mdlc, please report it"
         raise MdlcError(f"{what} failed ({why}):\n" + proc.stderr[-4000:])
+
+
+# gcc's and ld's words for the three faults of an external declaration
+_MISSING_HEADER = re.compile(r"^(.*?):\d+:\d+: fatal error: (.+?): No such file or directory",
+                             re.M)
+_MISSING_LIBRARY = re.compile(r"cannot find -l([^\s:]+)")
+_UNDEFINED = re.compile(r"undefined reference to [`'‘](\w+)['’]")
+
+
+def _external_failure(stderr: str, ext: "ExternalBuild") -> MdlcError | None:
+    """A missing Include file (included by model.c, i.e. by an Include annotation)
+    or library, or an undefined external symbol: an error at the external
+    function's declaration, without gcc's text. Anything else (an error in the
+    user's own C file) is None: gcc's output is the useful message then."""
+    m = _MISSING_HEADER.search(stderr)
+    if m is not None and Path(m.group(1)).name == "model.c":
+        header = m.group(2)
+        decl = next((d for d in ext.externals if header in d.get("include", "")), None)
+        if decl is not None:
+            dirs = decl.get("include_directories") or []
+            where = f"searched {', '.join(dirs)}" if dirs else "no IncludeDirectory is given"
+            return _at(decl, f"the Include file '{header}' of external function "
+                             f"'{decl['function']}' was not found ({where})")
+    m = _MISSING_LIBRARY.search(stderr)
+    if m is not None:
+        lib = m.group(1)
+        decl = next((d for d in ext.externals if lib in d.get("libraries", [])), None)
+        if decl is not None:
+            dirs = decl.get("library_directories") or []
+            where = f"searched {', '.join(dirs)} and the system's" if dirs else \
+                "searched the system's library folders; no LibraryDirectory is given"
+            return _at(decl, f"the library '{lib}' (Library annotation) of external function "
+                             f"'{decl['function']}' was not found ({where})")
+    for m in _UNDEFINED.finditer(stderr):
+        decl = next((d for d in ext.externals if d.get("c_name") == m.group(1)), None)
+        if decl is not None:
+            return _at(decl, f"the C function '{m.group(1)}' that external function "
+                             f"'{decl['function']}' calls is not defined: neither its Include "
+                             "code nor its Library provides it")
+    return None
+
+
+def _at(decl: dict, message: str) -> MdlcError:
+    span = decl.get("span")
+    return MdlcError(message, Span(*span) if span else None)
 
 
 BUILD_FILE = "model_build.json"  # codegen: what external functions need (cfunctions.py)
@@ -92,6 +143,9 @@ class ExternalBuild:
     library_directories: tuple[str, ...] = ()
     libraries: tuple[str, ...] = ()
     sources: tuple[str, ...] = ()  # C files compiled with the model
+    # each external function's name, C name, Include text, libraries, directories
+    # and declaration span (cfunctions.emit), for the messages of _external_failure
+    externals: tuple[dict, ...] = ()
 
     def compile_flags(self) -> list[str]:
         return [f for d in self.include_directories for f in ("-I", d)]
@@ -113,7 +167,7 @@ def external_build(sources: dict[str, str]) -> ExternalBuild | None:
                             "(for -lm)")
     return ExternalBuild(*(tuple(data.get(key, [])) for key in
                            ("include_directories", "library_directories", "libraries",
-                            "sources")))
+                            "sources", "externals")))
 
 
 def _external_digest(ext: ExternalBuild | None, digest) -> None:
@@ -239,7 +293,8 @@ def build_executable(sources: dict[str, str], output: Path, extra_flags: list[st
         else:
             _run([_cc(), *flags, "-I", str(include), *ext.compile_flags(), *c_files,
                   *ext.sources, str(lib), *ext.link_flags(), "-lm", "-o", str(target)],
-                 "compiling the generated model with its external C code", user_code=True)
+                 "compiling the generated model with its external C code", user_code=True,
+                 ext=ext)
         if cached is not None:
             cached.parent.mkdir(parents=True, exist_ok=True)
             if cached.resolve() != output.resolve():

@@ -60,7 +60,9 @@ class FunctionsC:
     text: str  # C: Include texts, prototypes, the static functions (callees first)
     c_names: dict[str, str]  # qualified function name -> the static function's name
     # external build needs, by BUILD_KEYS (absolute paths; names for -l); empty keys left out
-    build_info: dict[str, list[str]] = field(default_factory=dict)
+    # and "externals": one dict per external function (name, C name, Include text,
+    # libraries, directories, span as [file, line, col, end_line, end_col])
+    build_info: dict[str, list] = field(default_factory=dict)
 
 
 def _c_type(p: Param) -> str:
@@ -342,6 +344,15 @@ def emit(functions: dict[str, FlatFunction]) -> FunctionsC:
         if proto and proto not in prototypes:
             prototypes.append(proto)
         bodies.append(wrapper)
+        # where each external function is declared: build.py names it when gcc
+        # cannot find its Include file or library, or the symbol it calls
+        span = ext.span or f.span
+        info.setdefault("externals", []).append({
+            "function": f.name, "c_name": ext.c_name, "include": ext.include,
+            "libraries": list(ext.libraries), "include_directories": list(ext.include_directories),
+            "library_directories": list(ext.library_directories),
+            "span": [span.file, span.line, span.col, span.end_line, span.end_col]
+            if span is not None else None})
         for key, values in zip(BUILD_KEYS, (ext.include_directories, ext.library_directories,
                                             ext.libraries, ext.sources)):
             for value in values:
