@@ -78,6 +78,11 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         # events (ir.events) and user functions (ir.functions)
         self.when_clauses: list[WhenClause] = []
         self.assertions: list[Assertion] = []
+        # the origin of the equation being flattened while a div/mod/rem by a value
+        # known only at run time gets an assertion naming the call as written; None
+        # where the expression is not evaluated all the time (functions, when-clauses,
+        # algorithms, initial equations)
+        self.divisor_checks: str | None = None
         self.functions: dict[str, ff.FlatFunction] = {}
         self.functions_pending: set[str] = set()  # being elaborated (recursion check)
         self.signatures: dict[str, _Signature] = {}
@@ -686,15 +691,25 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             # division by zero
             conds = [self._scalar(f(cond), cond.span) for cond, _ in node.branches]
             for c, (_, value) in zip(conds, node.branches):
-                if type(c) is not fx.Num:
+                known = _literal_value(c)
+                if known is None:
                     break
-                if c.value:
+                if known:
                     return f(value)
             else:
                 return f(node.else_value)
+            # assertions made in a branch (a division's check) hold where it is taken
+            n_assert = len(self.assertions)
             out = f(node.else_value)
-            for c, (cond, value) in reversed(list(zip(conds, node.branches))):
-                out = _map2(lambda a, b, c=c: fx.If(c, a, b), f(value), out, node.span)
+            self._guard_assertions(n_assert, fx.Not(_any(conds)))
+            for k in reversed(range(len(conds))):
+                n_assert = len(self.assertions)
+                value = f(node.branches[k][1])
+                earlier = conds[:k]
+                taken = conds[k] if not earlier else fx.Logic("and", fx.Not(_any(earlier)),
+                                                              conds[k])
+                self._guard_assertions(n_assert, taken)
+                out = _map2(lambda a, b, c=conds[k]: fx.If(c, a, b), value, out, node.span)
             return out
         if isinstance(node, ast.ArrayLit):
             return [f(e) for e in node.elements]
@@ -707,6 +722,12 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         if isinstance(node, ast.StringLit):
             raise MdlcError("a string cannot be used in an equation", node.span)
         raise MdlcError("this expression is not supported here", node.span)
+
+    def _guard_assertions(self, first: int, guard: fx.Expr) -> None:
+        for j in range(first, len(self.assertions)):
+            a = self.assertions[j]
+            self.assertions[j] = Assertion(fx.Logic("or", fx.Not(guard), a.condition),
+                                           a.message, a.level, a.origin, a.span)
 
     def _comprehension(self, node: ast.ArrayComp, ctx: Ctx) -> Value:
         def build(k: int, c: Ctx) -> Value:
@@ -810,10 +831,21 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             return _map1(lambda e: fx.Call("floor", (e,)), f(args[0]))
         if name in ("div", "mod", "rem"):
             self._nargs(node, 2)
+            a, b = f(args[0]), f(args[1])
             try:
-                return _map2(_INTEGER_DIVISION[name], f(args[0]), f(args[1]), node.span)
+                out = _map2(_INTEGER_DIVISION[name], a, b, node.span)
             except DivisionByZero:
                 raise MdlcError(f"division by zero in '{format_expr(node)}'", node.span) from None
+            if self.divisor_checks is not None:
+                # at run time, a divisor that is zero stops the run naming the call as
+                # written (its desugared form would only give an inf or NaN variable)
+                for d in _flat_list(b):
+                    if type(d) is not fx.Num:
+                        cond = fx.Call("noEvent", (fx.Compare("<>", d, fx.ZERO),))
+                        self.assertions.append(Assertion(
+                            cond, f"division by zero in '{format_expr(node)}'", "error",
+                            self.divisor_checks, node.span))
+            return out
         if name == "abs" and len(args) == 1:
             return _map1(lambda e: fx.Call("abs", (e,)), f(args[0]))
         if name in fx.FUNCTIONS:
@@ -1025,8 +1057,13 @@ class Elaborator(UserFunctions, Algorithms, Connections):
     def _equation(self, eq: ast.Equation, ctx: Ctx, origin: str,
                   out: list[FlatEquation], kind: str) -> None:
         if isinstance(eq, ast.SimpleEquation):
-            lhs = self.flatten(eq.lhs, ctx)
-            rhs = self.flatten(eq.rhs, ctx)
+            checks = self.divisor_checks
+            self.divisor_checks = origin if kind != "initial" else None
+            try:
+                lhs = self.flatten(eq.lhs, ctx)
+                rhs = self.flatten(eq.rhs, ctx)
+            finally:
+                self.divisor_checks = checks
             if not isinstance(lhs, list) and not isinstance(rhs, list):
                 out.append(FlatEquation(lhs, rhs, origin, eq.span, kind))
                 return
@@ -1146,6 +1183,25 @@ class Elaborator(UserFunctions, Algorithms, Connections):
             raise MdlcError(f"experiment Tolerance must lie between 0 and 1 (a relative "
                             f"error), got {tolerance:g}", spans["Tolerance"])
         return Experiment(start, stop, interval, tolerance)
+
+
+def _any(conds: list[fx.Expr]) -> fx.Expr:
+    out = conds[0]
+    for c in conds[1:]:
+        out = fx.Logic("or", out, c)
+    return out
+
+
+def _literal_value(e: fx.Expr) -> float | None:
+    """e's value when it is made of numbers alone (`1 > 2`), else None."""
+    if type(e) is fx.Num:
+        return e.value
+    if any(type(n) in (fx.Var, fx.Time, fx.Call) for n in fx.walk(e)):
+        return None
+    try:
+        return fx.evaluate(e, lambda v: 0.0)
+    except (ArithmeticError, ValueError):
+        return None
 
 
 def _modified(parent_mod: Mod, decl: ast.Component) -> bool:

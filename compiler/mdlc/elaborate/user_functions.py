@@ -102,10 +102,12 @@ class UserFunctions:
             raise MdlcError(f"function '{q}' calls itself; recursive functions are not "
                             "supported", span)
         self.functions_pending.add(q)
+        checks, self.divisor_checks = self.divisor_checks, None  # not in a function body
         try:
             sig, fn = self._build_function(cls)
         finally:
             self.functions_pending.discard(q)
+            self.divisor_checks = checks
         self.signatures[q] = sig
         self.functions[q] = fn
         return sig
