@@ -998,9 +998,17 @@ def _cc() -> str:
 MODEL_FILES = ("model.c", "fmu_model.c")
 
 
-def _run_cc(cmd: list[str], what: str) -> None:
+def _run_cc(cmd: list[str], what: str, ext=None) -> None:
+    """ext: the model's build.ExternalBuild when the user's C code is compiled too."""
     proc = subprocess.run(cmd, capture_output=True, text=True)
     if proc.returncode != 0:
+        if ext is not None:
+            from .build import _external_failure
+            found = _external_failure(proc.stderr, ext)
+            if found is not None:
+                raise found
+            raise MdlcError(f"{what} failed (check the C code of the model's external "
+                            "functions):\n" + proc.stderr[-4000:])
         raise MdlcError(f"{what} failed (this is a bug in mdlc, please report it):\n"
                         + proc.stderr[-4000:])
 
@@ -1041,9 +1049,10 @@ def _common_objects(files: dict[str, bytes], extra_flags: Sequence[str]) -> list
 
 
 def compile_shared(src_dir: Path, files: dict[str, bytes], output: Path,
-                   extra_flags: Sequence[str] = ()) -> None:
+                   extra_flags: Sequence[str] = (), externals=None) -> None:
     """gcc the FMU's sources (written to src_dir) into a shared object; warnings are
-    errors, and so is any symbol left unresolved."""
+    errors, and so is any symbol left unresolved. `externals` (build.ExternalBuild)
+    positions the faults of external declarations (build._external_failure)."""
     from .build import CFLAGS
     objects = _common_objects(files, extra_flags)
     flags, ext_in, ext_link = list(CFLAGS), [], []
@@ -1057,7 +1066,8 @@ def compile_shared(src_dir: Path, files: dict[str, bytes], output: Path,
             [f"-l{lib}" for lib in build["libraries"]]
     _run_cc([_cc(), *flags, *SO_FLAGS, *extra_flags, "-I", str(src_dir), *ext_in,
              *(str(src_dir / f) for f in MODEL_FILES), *map(str, objects), *ext_link, "-lm",
-             "-o", str(output)], "compiling the FMU")
+             "-o", str(output)], "compiling the FMU",
+             externals if EXTERNAL_BUILD in files else None)
 
 
 def build_fmu(compilation, output: Path, fmi: int = 2, kinds: Sequence[str] = ("me", "cs"),
@@ -1068,7 +1078,9 @@ def build_fmu(compilation, output: Path, fmi: int = 2, kinds: Sequence[str] = ("
         raise MdlcError(f"fmu: FMI version {fmi} is not supported (2 or 3)")
     kinds = _kinds(kinds)
     desc, files = generate_sources(compilation, fmi, kinds, internal)
-    return assemble(desc, files, output, fmi, kinds, extra_flags, timestamp)
+    from .build import external_build
+    return assemble(desc, files, output, fmi, kinds, extra_flags, timestamp,
+                    externals=external_build(compilation.sources))
 
 
 def _kinds(kinds: Sequence[str]) -> tuple[str, ...]:
@@ -1080,8 +1092,9 @@ def _kinds(kinds: Sequence[str]) -> tuple[str, ...]:
 
 def assemble(desc: FmuDescription, files: dict[str, bytes], output: Path, fmi: int = 2,
              kinds: Sequence[str] = ("me", "cs"), extra_flags: Sequence[str] = (),
-             timestamp: str | None = None) -> Path:
-    """Compile `files` (model.c, fmu_model.c and support_files(fmi)) and zip the FMU."""
+             timestamp: str | None = None, externals=None) -> Path:
+    """Compile `files` (model.c, fmu_model.c and support_files(fmi)) and zip the FMU;
+    `externals` (build.ExternalBuild) positions the faults of external declarations."""
     kinds = _kinds(kinds)
     files = dict(files)
     # included C files of external functions (external/include<k>/) are no sources
@@ -1099,7 +1112,7 @@ def assemble(desc: FmuDescription, files: dict[str, bytes], output: Path, fmi: i
             (src / name).parent.mkdir(parents=True, exist_ok=True)
             (src / name).write_bytes(data)
         so = Path(tmp) / f"{desc.identifier}.so"
-        compile_shared(src, files, so, extra_flags)
+        compile_shared(src, files, so, extra_flags, externals)
         entries: list[tuple[str, bytes]] = [
             ("modelDescription.xml",
              model_description(desc, fmi, kinds, c_files, timestamp).encode("utf-8")),

@@ -279,6 +279,17 @@ def test_external_c_faults_are_positioned_at_the_declaration(tmp_path, c_name, a
     assert "ld returned" not in proc.stderr and "fatal error" not in proc.stderr
 
 
+@pytest.mark.parametrize("c_name, annotation, words", [
+    ("twice", r'Include = "#include \"missing.h\""', "the Include file 'missing.h'"),
+    ("thrice", r'Include = "#include \"twice.c\"", IncludeDirectory = "."',
+     "the C function 'thrice' that external function 'f' calls is not defined"),
+])
+def test_the_fmu_build_positions_external_c_faults_too(tmp_path, c_name, annotation, words):
+    proc = mdlc("fmu", _external(tmp_path, c_name, annotation), "-o", tmp_path / "m.fmu")
+    _error_at(proc, 4, 3, words)
+    assert "undefined reference" not in proc.stderr and "fatal error" not in proc.stderr
+
+
 def test_an_error_inside_the_users_c_file_keeps_gccs_message(tmp_path):
     path = _external(tmp_path, "twice", r'Include = "#include \"twice.c\"", IncludeDirectory = "."')
     (tmp_path / "twice.c").write_text("double twice(double x) { return 2*x }\n")
