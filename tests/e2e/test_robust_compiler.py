@@ -81,6 +81,18 @@ def test_an_overflowing_constant_is_a_positioned_error(tmp_path, expr, col, word
     _error_at(proc, 4, col, words)
 
 
+@pytest.mark.parametrize("expr, words", [
+    # casadi folds t - t to 0, then 1/0 to +inf, -1/0 to +inf too and inf - inf to 0
+    ("(1/(time - time)) - (1/(time - time))", "division by zero in '1 / (time - time)'"),
+    ("exp(1000) + time", "'exp(1000)' is inf"),
+    ("sqrt(-1) + time", "'sqrt(-1)' is nan"),
+])
+def test_what_casadi_would_fold_to_inf_or_nan_is_a_positioned_error(tmp_path, expr, words):
+    proc = _check(tmp_path, f"model M\n  Real a;\nequation\n  a = {expr};\nend M;\n",
+                  "--emit", "c")
+    _error_at(proc, 4, 3, words)
+
+
 def test_a_constant_condition_selects_its_branch_before_a_division(tmp_path):
     c = _c_of(tmp_path, "if 1 > 2 then 1/0 else 5 + time")
     assert "5.0" in c

@@ -60,7 +60,9 @@ import json
 from typing import Any
 
 from ..ir.causal import CausalModel
+from ..ir.source import MdlcError
 from . import ctarget
+from .casadi_backend import ConstantFault
 from .render import TARGETS, render
 
 
@@ -87,7 +89,10 @@ def generate(model: CausalModel, target: str = "c") -> GeneratedFiles:
     """The generated files for `model`, by relative path."""
     if target not in TARGETS:
         raise ValueError(f"unknown code generation target {target!r}")
-    context = ctarget.context(model)
+    try:
+        context = ctarget.context(model)
+    except ConstantFault as fault:  # found while converting: point at its equation
+        raise MdlcError(fault.args[0], fault.where(model)) from None
     files = {path: render(template, context) for path, template in TARGETS[target]}
     files["model.c"], context["guid"] = ctarget.with_guid(files["model.c"])
     if context.get("build_info"):

@@ -92,7 +92,8 @@ from ..ir.causal import Block, CausalModel
 from ..ir.equations import Equation
 from ..ir.events import EventInfo, Sample
 from ..ir.expr import (BinOp, Call, Compare, Expr, If, Logic, Neg, Not, Num, Time, Var,
-                       children, depends_on_time, rebuild, substitute, variables, walk)
+                       children, depends_on_time, rebuild, substitute, to_text, variables,
+                       walk)
 from ..ir.source import MdlcError
 from ..structure.tearing import Tearing, tear
 from . import reroll
@@ -262,6 +263,33 @@ def _if_else(cond: ca.SX, then: ca.SX, orelse: ca.SX) -> ca.SX:
                 _BIN(ca.OP_IF_ELSE_ZERO, _UN(ca.OP_NOT, cond), orelse))
 
 
+class ConstantFault(MdlcError):
+    """A division by zero or a non-finite constant that casadi's folding made of
+    `expr`; codegen.generate positions it at the equation holding expr."""
+
+    def __init__(self, message: str, expr: Expr):
+        super().__init__(message)
+        self.expr = expr
+
+    def where(self, model: CausalModel):
+        for block in model.blocks + model.initial_blocks:
+            for eq in block.equations:
+                for side in (eq.lhs, eq.rhs):
+                    if any(n == self.expr for n in walk(side)):
+                        return eq.span
+        return None
+
+
+def _finite(value: ca.SX, e: Expr) -> ca.SX:
+    """value, unless casadi folded it to an inf or NaN constant (exp(1000), 2^2000):
+    its simplifications are not IEEE-exact with those (0 * inf -> 0, inf - inf -> 0),
+    so a non-finite constant is an error, as in elaborate."""
+    if value.is_constant() and not math.isfinite(float(value)):
+        raise ConstantFault(f"'{to_text(e)}' is {float(value)} whatever the values of the "
+                            "variables (an overflow, or outside the function's domain)", e)
+    return value
+
+
 class SXConverter:
     """Expr -> SX, given how to resolve variables; memoized on node identity."""
 
@@ -300,7 +328,14 @@ class SXConverter:
             if e.op == "^":
                 # a constant exponent keeps the derivative free of log(a)
                 op = ca.OP_CONSTPOW if args[1].is_constant() else ca.OP_POW
-                return _BIN(op, args[0], args[1])
+                return _finite(_BIN(op, args[0], args[1]), e)
+            if e.op == "/":
+                if args[1].is_zero():
+                    # casadi would fold x/0 to +inf whatever x (and 0/0 too); elaborate
+                    # refuses a constant zero divisor, this one became zero here
+                    raise ConstantFault(f"division by zero in '{to_text(e)}': the divisor "
+                                        "is zero whatever the values of the variables", e)
+                return _finite(_BIN(ca.OP_DIV, args[0], args[1]), e)
             return _BIN(_BINOPS[e.op], args[0], args[1])
         if isinstance(e, Num):
             return ca.SX(float(e.value))
@@ -311,7 +346,7 @@ class SXConverter:
         if isinstance(e, Neg):
             return _UN(ca.OP_NEG, args[0])
         if isinstance(e, Call):
-            return _call(e.func, args)
+            return _finite(_call(e.func, args), e)
         if isinstance(e, Compare):
             op, swap = _COMPARES[e.op]
             return _BIN(op, args[1], args[0]) if swap else _BIN(op, args[0], args[1])
