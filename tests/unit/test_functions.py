@@ -295,7 +295,7 @@ def test_emitted_c_builds_warning_free_and_computes_the_algorithm(tmp_path):
                       for name, args in cases)
     src = tmp_path / "t.c"
     src.write_text("#include <math.h>\n#include <stdio.h>\n#include <stdarg.h>\n"
-                   "enum { MDLC_WARNING = 1 };\n"
+                   "enum { MDLC_WARNING = 1, MDLC_ERROR = 3 };\n"
                    "static void mdlc_report(int s, const char *fmt, ...) { (void)s; (void)fmt; }\n"
                    + code.text + "\nint main(void)\n{\n" + calls + "\n    return 0;\n}\n")
     exe = tmp_path / "t"
@@ -317,7 +317,12 @@ def test_external_wrapper_prototype_and_build_info():
     code = emit({"P.lim": ext})
     assert "void lim_c(double l_u, int l_k, double *l_y);" in code.text
     assert "lim_c(l_u, (int)l_k, &l_y_value);" in code.text
+    externals = code.build_info.pop("externals")
     assert code.build_info == {"include_directories": ["/x/inc"], "libraries": ["m"]}
+    # what build.py needs to name this declaration when gcc cannot find its parts
+    assert externals == [{"function": "P.lim", "c_name": "lim_c", "include": "",
+                          "libraries": ["m"], "include_directories": ["/x/inc"],
+                          "library_directories": [], "span": None}]
     bad = FlatFunction("P.bad", (Param("u"),), (Param("y"),),
                        external=External("evaluate", ("u",), "y"), span=SPAN)
     with pytest.raises(MdlcError):
