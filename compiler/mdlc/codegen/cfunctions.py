@@ -10,8 +10,8 @@ Boolean values are doubles in model.c, as in v[]):
 * an algorithm function: its statements printed from the statement IR
   (assignments, if, for, while, return, break; a failed assert reports a
   warning; a call running more than LOOP_LIMIT loop iterations reports an error
-  and returns NaN, which stops the run), expressions by `c_expression`. Locals are mangled (`l_<name>`),
-  never raw model text.
+  and returns NaN, which stops the run), expressions by `c_expression`. Locals
+  are mangled (`l_<name>`), never raw model text.
 * an `external "C"` function: a wrapper that converts the arguments (Integer
   and Boolean -> int) and calls the C function; a void C function gets its
   outputs by pointer. Without an Include annotation the wrapper is preceded

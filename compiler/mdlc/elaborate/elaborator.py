@@ -20,6 +20,7 @@ import math
 from ..ir import ast
 from ..ir import expr as fx
 from ..ir import functions as ff
+from ..ir.ast_print import format_expr
 from ..ir.events import Assertion, WhenClause
 from ..ir.flat import (Connection, Domain, Edge, Experiment, FlatEquation, FlatModel,
                        FlatVariable, ReplaceableChoice, Terminal)
@@ -30,10 +31,9 @@ from .connections import Connections, multibody_marker
 from .instances import (_NO_MOD, _NOT_AN_INSTANCE, ArrayInst, Ctx, Expanded, Inst, Mod, Node,
                         Redeclare, _containers, _merge, _mod_from_ast)
 from .user_functions import UserFunctions, _Signature
-from ..ir.ast_print import format_expr
-from .values import (_INTEGER_DIVISION, _PARAMETRIC, DivisionByZero, Value, _and, _arith, _der, _did_you_mean,
-                     _filled, _flat_list, _is_parametric, _map1, _map2, _matmul, _pairs,
-                     _shape)
+from .values import (_INTEGER_DIVISION, _PARAMETRIC, DivisionByZero, Value, _and, _arith, _der,
+                     _did_you_mean, _filled, _flat_list, _is_parametric, _map1, _map2, _matmul,
+                     _pairs, _shape)
 
 ATTRIBUTES = {"start", "fixed", "unit", "min", "max", "nominal", "quantity", "displayUnit",
               "stateSelect", "unbounded"}
@@ -615,8 +615,8 @@ class Elaborator(UserFunctions, Algorithms, Connections):
         except (ValueError, OverflowError, TypeError) as err:
             raise MdlcError(f"cannot evaluate {fx.to_text(e)}: {err}", span) from None
 
-
     def _zero_divisor(self, e: fx.Expr, lookup) -> fx.Expr | None:
+        """The first divisor in e that is 0 (e's evaluation divided by zero)."""
         for n in fx.walk(e):
             if type(n) is fx.BinOp and n.op == "/":
                 try:
