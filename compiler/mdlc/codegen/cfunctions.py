@@ -9,8 +9,9 @@ Boolean values are doubles in model.c, as in v[]):
 
 * an algorithm function: its statements printed from the statement IR
   (assignments, if, for, while, return, break; a failed assert reports a
-  warning), expressions by `c_expression`. Locals are mangled (`l_<name>`),
-  never raw model text.
+  warning; a call running more than LOOP_LIMIT loop iterations reports an error
+  and returns NaN, which stops the run), expressions by `c_expression`. Locals
+  are mangled (`l_<name>`), never raw model text.
 * an `external "C"` function: a wrapper that converts the arguments (Integer
   and Boolean -> int) and calls the C function; a void C function gets its
   outputs by pointer. Without an Include annotation the wrapper is preceded
@@ -46,6 +47,11 @@ _MODEL_C_NAMES = re.compile(
 
 _MATH = {"abs": "fabs", "min": "fmin", "max": "fmax"}
 
+# loop iterations (every while and for body, nested ones included) one call of a
+# user function may run before it is stopped: far more than a real function
+# needs, and about a second of the simplest loop
+LOOP_LIMIT = 100_000_000
+
 BUILD_KEYS = ("include_directories", "library_directories", "libraries", "sources")
 
 
@@ -54,7 +60,9 @@ class FunctionsC:
     text: str  # C: Include texts, prototypes, the static functions (callees first)
     c_names: dict[str, str]  # qualified function name -> the static function's name
     # external build needs, by BUILD_KEYS (absolute paths; names for -l); empty keys left out
-    build_info: dict[str, list[str]] = field(default_factory=dict)
+    # and "externals": one dict per external function (name, C name, Include text,
+    # libraries, directories, span as [file, line, col, end_line, end_col])
+    build_info: dict[str, list] = field(default_factory=dict)
 
 
 def _c_type(p: Param) -> str:
@@ -110,6 +118,7 @@ class _Body:
                       for p in f.inputs + f.outputs + f.protected}
         self.indices: list[str] = []
         self.lines: list[str] = []
+        self.counts_loops = False  # a loop was printed: the body needs mdlc_iterations
 
     def expr(self, e: Expr) -> str:
         return c_expression(e, self.local, self.c_names, self.where)
@@ -135,6 +144,7 @@ class _Body:
                 self._for(s, depth)
             elif isinstance(s, WhileStatement):
                 self.lines.append(f"{pad}while ({self.expr(s.condition)}) {{")
+                self._count_iteration(depth + 1)
                 self.statements(s.body, depth + 1)
                 self.lines.append(f"{pad}}}")
             elif isinstance(s, Return):
@@ -166,10 +176,26 @@ class _Body:
         self.local[s.index] = index
         self.lines.append(f"{pad}    for ({index} = {start}; step_{n} > 0.0 ? "
                           f"{index} <= stop_{n} : {index} >= stop_{n}; {index} += step_{n}) {{")
+        self._count_iteration(depth + 2)
         self.statements(s.body, depth + 2)
         self.lines.append(f"{pad}    }}")
         self.lines.append(f"{pad}}}")
         del self.local[s.index]
+
+    def _count_iteration(self, depth: int) -> None:
+        """Every loop body counts the call's iterations: past LOOP_LIMIT the call
+        reports an error naming the function and returns NaN, which stops the
+        run (the simulator refuses a NaN value), instead of never returning."""
+        pad = "    " * depth
+        self.counts_loops = True
+        message = (f"function {self.f.name}{_location(self.f)}: more than {LOOP_LIMIT} loop "
+                   "iterations in one call (an endless while loop?); stopped")
+        self.lines.append(f"{pad}if (++mdlc_iterations > {LOOP_LIMIT}LL) {{")
+        self.lines.append(f"{pad}    mdlc_stopped = 1;")
+        self.lines.append(f"{pad}    mdlc_report(MDLC_ERROR, "
+                          f"{c_string(truncate(message, 1000).replace('%', '%%'))});")
+        self.lines.append(f"{pad}    return NAN;")
+        self.lines.append(f"{pad}}}")
 
 
 def _signature(f: FlatFunction, c_name: str, local: dict[str, str]) -> str:
@@ -191,6 +217,12 @@ def _algorithm_function(f: FlatFunction, c_name: str, c_names: dict[str, str]) -
         init = body.expr(p.default) if p.default is not None else "0.0"
         decls.append(f"    double {body.local[p.name]} = {init};")
     decls += [f"    double {i};" for i in body.indices]
+    if body.counts_loops:
+        # once stopped, later calls (the event search, Newton) fail at once
+        decls.append("    static int mdlc_stopped = 0;")
+        decls.append("    long long mdlc_iterations = 0;")
+        decls.append("    if (mdlc_stopped)")
+        decls.append("        return NAN;")
     # not every input, output or protected variable need be read
     decls += [f"    (void){body.local[p.name]};" for p in f.inputs + f.outputs + f.protected]
     lines = [f"/* function {c_comment(f.name)}{c_comment(_location(f))} */",
@@ -312,6 +344,15 @@ def emit(functions: dict[str, FlatFunction]) -> FunctionsC:
         if proto and proto not in prototypes:
             prototypes.append(proto)
         bodies.append(wrapper)
+        # where each external function is declared: build.py names it when gcc
+        # cannot find its Include file or library, or the symbol it calls
+        span = ext.span or f.span
+        info.setdefault("externals", []).append({
+            "function": f.name, "c_name": ext.c_name, "include": ext.include,
+            "libraries": list(ext.libraries), "include_directories": list(ext.include_directories),
+            "library_directories": list(ext.library_directories),
+            "span": [span.file, span.line, span.col, span.end_line, span.end_col]
+            if span is not None else None})
         for key, values in zip(BUILD_KEYS, (ext.include_directories, ext.library_directories,
                                             ext.libraries, ext.sources)):
             for value in values:

@@ -20,6 +20,7 @@ import math
 from ..ir import ast
 from ..ir import expr as fx
 from ..ir import functions as ff
+from ..ir.ast_print import format_expr
 from ..ir.events import Assertion, WhenClause
 from ..ir.flat import (Connection, Domain, Edge, Experiment, FlatEquation, FlatModel,
                        FlatVariable, ReplaceableChoice, Terminal)
@@ -32,9 +33,9 @@ from .enumerations import _RELATIONAL, Enumerations
 from .instances import (_NO_MOD, _NOT_AN_INSTANCE, ArrayInst, Ctx, Expanded, Inst, Mod, Node,
                         Redeclare, _containers, _merge, _mod_from_ast)
 from .user_functions import UserFunctions, _Computed, _Signature
-from .values import (_INTEGER_DIVISION, _PARAMETRIC, Value, _and, _arith, _der, _did_you_mean,
-                     _filled, _flat_list, _is_parametric, _map1, _map2, _matmul, _pairs,
-                     _shape)
+from .values import (_INTEGER_DIVISION, _PARAMETRIC, DivisionByZero, Value, _and, _arith, _der,
+                     _did_you_mean, _filled, _flat_list, _is_parametric, _map1, _map2, _matmul,
+                     _pairs, _shape)
 
 ATTRIBUTES = {"start", "fixed", "unit", "min", "max", "nominal", "quantity", "displayUnit",
               "stateSelect", "unbounded"}
@@ -88,6 +89,11 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         # events (ir.events) and user functions (ir.functions)
         self.when_clauses: list[WhenClause] = []
         self.assertions: list[Assertion] = []
+        # the origin of the equation being flattened while a div/mod/rem by a value
+        # known only at run time gets an assertion naming the call as written; None
+        # where the expression is not evaluated all the time (functions, when-clauses,
+        # algorithms, initial equations)
+        self.divisor_checks: str | None = None
         self.functions: dict[str, ff.FlatFunction] = {}
         self.functions_pending: set[str] = set()  # being elaborated (recursion check)
         self.signatures: dict[str, _Signature] = {}
@@ -740,9 +746,24 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
                             "depends on time", span)
         try:
             return fx.evaluate(e, lookup, 0.0, lambda f, a: self._run_function(f, a, span))
-        except (ZeroDivisionError, ValueError, OverflowError, TypeError) as err:
+        except ZeroDivisionError:
+            # name the divisor, not the desugared text (div(a, b) is built of floor(a / b))
+            divisor = self._zero_divisor(e, lookup)
+            said = f": '{fx.to_text(divisor)}' is 0" if divisor is not None else ""
+            raise MdlcError(f"division by zero in this expression{said}", span) from None
+        except (ValueError, OverflowError, TypeError) as err:
             raise MdlcError(f"cannot evaluate {fx.to_text(e)}: {err}", span) from None
 
+    def _zero_divisor(self, e: fx.Expr, lookup) -> fx.Expr | None:
+        """The first divisor in e that is 0 (e's evaluation divided by zero)."""
+        for n in fx.walk(e):
+            if type(n) is fx.BinOp and n.op == "/":
+                try:
+                    if fx.evaluate(n.right, lookup) == 0.0:
+                        return n.right
+                except (ArithmeticError, ValueError, TypeError, MdlcError):
+                    pass
+        return None
 
     def _mark_structural(self, e: fx.Expr) -> None:
         for v in fx.variables(e):
@@ -778,13 +799,25 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         # the most frequent nodes first
         if isinstance(node, ast.NameRef):
             return self._name(node, ctx)
-        if isinstance(node, ast.Number):
-            return fx.Num(float(node.value))
         if isinstance(node, ast.Binary):
             if node.op in _RELATIONAL:
                 self._check_comparison(node, ctx)
-            return self._binary(node, self.flatten(node.left, ctx),
-                                self.flatten(node.right, ctx))
+            left, right = self.flatten(node.left, ctx), self.flatten(node.right, ctx)
+            try:
+                out = self._binary(node, left, right)
+            except DivisionByZero:
+                raise MdlcError(f"division by zero in '{format_expr(node)}'", node.span) from None
+            if type(out) is fx.Num and not math.isfinite(out.value):
+                # only an overflow makes a non-finite number of finite ones
+                raise MdlcError(f"'{format_expr(node)}' overflows: its value "
+                                f"{out.value} is not a finite number", node.span)
+            return out
+        if isinstance(node, ast.Number):
+            value = float(node.value)
+            if not math.isfinite(value):
+                raise MdlcError("this number is too large for a Real "
+                                "(at most about 1.8e308)", node.span)
+            return fx.Num(value)
         if isinstance(node, ast.Call):
             return self._call(node, ctx)
         if isinstance(node, ast.Unary):
@@ -798,10 +831,30 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
             return fx.Num(1.0 if node.value else 0.0)
         f = lambda n: self.flatten(n, ctx)  # noqa: E731
         if isinstance(node, ast.IfExpr):
+            # a constant condition selects its branch before the others are
+            # flattened: `if n > 0 then x/n else 0` with the constant n = 0 is no
+            # division by zero
+            conds = [self._scalar(f(cond), cond.span) for cond, _ in node.branches]
+            for c, (_, value) in zip(conds, node.branches):
+                known = _literal_value(c)
+                if known is None:
+                    break
+                if known:
+                    return f(value)
+            else:
+                return f(node.else_value)
+            # assertions made in a branch (a division's check) hold where it is taken
+            n_assert = len(self.assertions)
             out = f(node.else_value)
-            for cond, value in reversed(node.branches):
-                c = self._scalar(f(cond), cond.span)
-                out = _map2(lambda a, b, c=c: fx.If(c, a, b), f(value), out, node.span)
+            self._guard_assertions(n_assert, fx.Not(_any(conds)))
+            for k in reversed(range(len(conds))):
+                n_assert = len(self.assertions)
+                value = f(node.branches[k][1])
+                earlier = conds[:k]
+                taken = conds[k] if not earlier else fx.Logic("and", fx.Not(_any(earlier)),
+                                                              conds[k])
+                self._guard_assertions(n_assert, taken)
+                out = _map2(lambda a, b, c=conds[k]: fx.If(c, a, b), value, out, node.span)
             return out
         if isinstance(node, ast.ArrayLit):
             return [f(e) for e in node.elements]
@@ -828,6 +881,12 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
             raise MdlcError("functions as arguments (`function f(...)`, MLS 12.4.2) are not "
                             "supported", node.span)
         raise MdlcError("this expression is not supported here", node.span)
+
+    def _guard_assertions(self, first: int, guard: fx.Expr) -> None:
+        for j in range(first, len(self.assertions)):
+            a = self.assertions[j]
+            self.assertions[j] = Assertion(fx.Logic("or", fx.Not(guard), a.condition),
+                                           a.message, a.level, a.origin, a.span)
 
     def _comprehension(self, node: ast.ArrayComp, ctx: Ctx) -> Value:
         def build(k: int, c: Ctx) -> Value:
@@ -987,7 +1046,21 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
             return _map1(lambda e: fx.Call("floor", (e,)), f(args[0]))
         if name in ("div", "mod", "rem"):
             self._nargs(node, 2)
-            return _map2(_INTEGER_DIVISION[name], f(args[0]), f(args[1]), node.span)
+            a, b = f(args[0]), f(args[1])
+            try:
+                out = _map2(_INTEGER_DIVISION[name], a, b, node.span)
+            except DivisionByZero:
+                raise MdlcError(f"division by zero in '{format_expr(node)}'", node.span) from None
+            if self.divisor_checks is not None:
+                # at run time, a divisor that is zero stops the run naming the call as
+                # written (its desugared form would only give an inf or NaN variable)
+                for d in _flat_list(b):
+                    if type(d) is not fx.Num:
+                        cond = fx.Call("noEvent", (fx.Compare("<>", d, fx.ZERO),))
+                        self.assertions.append(Assertion(
+                            cond, f"division by zero in '{format_expr(node)}'", "error",
+                            self.divisor_checks, node.span))
+            return out
         if name == "abs" and len(args) == 1:
             return _map1(lambda e: fx.Call("abs", (e,)), f(args[0]))
         if name in fx.FUNCTIONS:
@@ -1277,8 +1350,13 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
     def _equation(self, eq: ast.Equation, ctx: Ctx, origin: str,
                   out: list[FlatEquation], kind: str) -> None:
         if isinstance(eq, ast.SimpleEquation):
-            lhs = self.flatten(eq.lhs, ctx)
-            rhs = self.flatten(eq.rhs, ctx)
+            checks = self.divisor_checks
+            self.divisor_checks = origin if kind != "initial" else None
+            try:
+                lhs = self.flatten(eq.lhs, ctx)
+                rhs = self.flatten(eq.rhs, ctx)
+            finally:
+                self.divisor_checks = checks
             if not isinstance(lhs, list) and not isinstance(rhs, list):
                 out.append(FlatEquation(lhs, rhs, origin, eq.span, kind))
                 return
@@ -1372,8 +1450,11 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
     # ------------------------------------------------------------ annotation
 
     def _experiment(self, cls: ClassNode) -> Experiment:
+        """experiment(StartTime, StopTime, Interval, Tolerance), each value checked
+        where it is written: the simulator would refuse it without a position."""
         ann = cls.ast.annotation
         values: dict[str, float] = {}
+        spans: dict[str, Span] = {}
         if ann is not None:
             for arg in ann.modification.arguments:
                 if arg.name == ("experiment",) and arg.modification is not None:
@@ -1382,12 +1463,44 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
                         if m is not None and m.binding is not None:
                             e = self._scalar(self.flatten(m.binding, Ctx(None, cls)), sub.span)
                             values[sub.name[0]] = self.eval_number(e, sub.span)
+                            spans[sub.name[0]] = sub.span
+        for name, value in values.items():
+            if not math.isfinite(value):
+                raise MdlcError(f"experiment {name} must be a finite number, got {value}",
+                                spans[name])
         start = values.get("StartTime", 0.0)
         stop = values.get("StopTime", 1.0)
         if stop <= start:
             raise MdlcError(f"experiment StopTime ({stop:g}) must be after StartTime "
-                            f"({start:g})", ann.span if ann else None)
-        return Experiment(start, stop, values.get("Interval"), values.get("Tolerance", 1e-6))
+                            f"({start:g})", spans.get("StopTime", spans.get("StartTime")))
+        interval = values.get("Interval")
+        if interval is not None and interval <= 0:
+            raise MdlcError(f"experiment Interval must be positive, got {interval:g}",
+                            spans["Interval"])
+        tolerance = values.get("Tolerance", 1e-6)
+        if not 0 < tolerance < 1:
+            raise MdlcError(f"experiment Tolerance must lie between 0 and 1 (a relative "
+                            f"error), got {tolerance:g}", spans["Tolerance"])
+        return Experiment(start, stop, interval, tolerance)
+
+
+def _any(conds: list[fx.Expr]) -> fx.Expr:
+    out = conds[0]
+    for c in conds[1:]:
+        out = fx.Logic("or", out, c)
+    return out
+
+
+def _literal_value(e: fx.Expr) -> float | None:
+    """e's value when it is made of numbers alone (`1 > 2`), else None."""
+    if type(e) is fx.Num:
+        return e.value
+    if any(type(n) in (fx.Var, fx.Time, fx.Call) for n in fx.walk(e)):
+        return None
+    try:
+        return fx.evaluate(e, lambda v: 0.0)
+    except (ArithmeticError, ValueError):
+        return None
 
 
 _END = "\0end"  # the key of `end`'s value among the loop indices of a Ctx
