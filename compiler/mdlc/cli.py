@@ -1,7 +1,10 @@
 """The `mdlc` command line: check, build, simulate, compare, plot.
 
 Exit codes: 0 ok, 1 user error (bad model, bad flags, failed comparison);
-a simulator run that fails returns the simulator's code (2). User errors are
+a simulator run that fails returns the simulator's code (2), also when a
+signal killed the simulator (named in a message); a closed pipe on stdout
+(`mdlc simulate ... --output - | head -1`) ends the run quietly with 141, as
+for other command-line tools. User errors are
 printed as `file:line:col: error: message` with a caret line, never as a
 Python traceback.
 """
@@ -11,6 +14,7 @@ import argparse
 import gc
 import json
 import os
+import signal
 import subprocess
 import sys
 import time
@@ -96,6 +100,8 @@ def main(argv: list[str] | None = None) -> int:
         return 1
     except KeyboardInterrupt:
         return 130
+    except BrokenPipeError:  # our stdout's reader has gone: nothing left to tell it
+        return _closed_pipe()
     except Exception as err:  # a bug in mdlc: one clear line, the traceback on request
         if os.environ.get("MDLC_DEBUG"):
             raise
@@ -189,7 +195,70 @@ def _simulate(args) -> int:
             print(f"  {'gcc':12s} {(time.perf_counter() - t0) * 1000:9.1f} ms"
                   + (" (cached)" if hit else ""), file=sys.stderr)
         sys.stdout.flush()
-        return subprocess.call([str(exe), *extra], env=os.environ.copy())
+        rc = subprocess.call([str(exe), *extra], env=os.environ.copy())
+        return rc if rc >= 0 else _simulator_killed(-rc, _output_path(extra))
+
+
+def _output_path(extra: list[str]) -> str | None:
+    """The simulator's --output (the last one given), None for stdout."""
+    path = None
+    for i, a in enumerate(extra):
+        if a == "--output" and i + 1 < len(extra):
+            path = extra[i + 1]
+        elif a.startswith("--output="):
+            path = a[len("--output="):]
+    return None if path == "-" else path
+
+
+def _closed_pipe() -> int:
+    """Exit status for a write to a closed pipe: quiet, 128 + SIGPIPE as a shell
+    reports for tools that die of it (stdout goes to /dev/null so that the
+    final flush cannot fail again)."""
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+    except OSError:
+        pass
+    return 128 + signal.SIGPIPE
+
+
+def _simulator_killed(signum: int, output: str | None) -> int:
+    """The simulator died of a signal: SIGPIPE (its stdout, ours, is a closed
+    pipe) ends quietly; any other is a failed run (exit 2) with a message that
+    names the signal and says what the result file holds. The simulator writes
+    rows whole, but a SIGKILL can stop it inside a row's write: such a partial
+    last row is cut off here."""
+    if signum == signal.SIGPIPE:
+        return _closed_pipe()
+    try:
+        name = signal.Signals(signum).name
+    except ValueError:
+        name = f"signal {signum}"
+    msg = f"mdlc: error: the simulator was killed by {name}"
+    if output is not None and os.path.isfile(output):
+        rows, cut = _whole_rows(Path(output))
+        msg += (f"; {output} holds the header and {rows} whole row{'s' if rows != 1 else ''}"
+                + (" (a partial last row was removed)" if cut else ""))
+    print(msg, file=sys.stderr)
+    return 2
+
+
+def _whole_rows(path: Path) -> tuple[int, bool]:
+    """(data rows, whether a partial last row was cut off) of a result file,
+    read in chunks (it may be large)."""
+    lines, end = 0, 0  # end: the offset after the last newline
+    with open(path, "r+b") as f:
+        offset = 0
+        while chunk := f.read(1 << 20):
+            n = chunk.count(b"\n")
+            if n:
+                lines += n
+                end = offset + chunk.rfind(b"\n") + 1
+            offset += len(chunk)
+        cut = offset > end
+        if cut:
+            f.truncate(end)
+    return max(lines - 1, 0), cut
 
 
 if __name__ == "__main__":

@@ -32,7 +32,13 @@ typedef struct {
 
 /* The model's experiment defaults, solver auto, step 0, quiet 0, no stats. */
 void mdlc_sim_default_options(const mdlc_model *model, mdlc_sim_options *o);
-/* Number of output rows for the options (at least 1). */
+/* MDLC_OK, or MDLC_ERROR (reported) when the options cannot make a run: a
+ * non-finite number, interval <= 0, stop before start, a tolerance outside
+ * (0, 1), more than 2^53 output intervals, or an interval below the
+ * resolution of the time values. mdlc_sim_run checks them first. */
+int mdlc_sim_check_options(const mdlc_sim_options *o);
+/* Number of output rows for the options (at least 1; -1 when there are too
+ * many to count, which mdlc_sim_check_options refuses). */
 long mdlc_sim_output_count(const mdlc_sim_options *o);
 /* Time of output row k (0 <= k < mdlc_sim_output_count(o)). */
 double mdlc_sim_output_time(const mdlc_sim_options *o, long k);

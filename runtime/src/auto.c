@@ -99,6 +99,7 @@ static int auto_advance(mdlc_solver *s, double tout)
         int st = w->inner.ops->advance(&w->inner, tout);
         pull_counters(s, &w->inner, &before);
         s->t = w->inner.t;
+        s->h = w->inner.h; /* the next step, as the caller may look at it */
         if (st != MDLC_WARNING) {
             s->f_end = w->inner.f_end;
             return st;

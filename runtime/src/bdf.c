@@ -278,6 +278,8 @@ static double initial_step(mdlc_solver *s, bdf_work *w)
     double *f0 = w->f, *f1 = w->tmp, *y1 = w->del;
     double d0 = mdlc_wrms(n, s->x, w->ewt), d1 = mdlc_wrms(n, f0, w->ewt);
     double h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
+    if (!(h0 > 0) || !isfinite(h0)) /* weights that overflowed (a tiny tolerance) */
+        h0 = 1e-6;
     for (int i = 0; i < n; i++)
         y1[i] = s->x[i] + h0 * f0[i];
     if (mdlc_solver_eval(s, s->t + h0, y1, f1) != MDLC_OK)
@@ -286,7 +288,11 @@ static double initial_step(mdlc_solver *s, bdf_work *w)
         f1[i] -= f0[i];
     double d2 = mdlc_wrms(n, f1, w->ewt) / h0;
     double h1 = d2 <= 1e-15 ? fmax(1e-6, h0 * 1e-3) : sqrt(0.5 / d2);
-    return fmin(100.0 * h0, h1);
+    double h = fmin(100.0 * h0, h1);
+    /* a tiny tolerance makes the weights huge and d2 overflow (h1 = 0): start
+     * at the smallest step, which then fails with a readable message, not NaN */
+    double hmin = mdlc_solver_hmin(s->t);
+    return h >= hmin && isfinite(h) ? h : hmin;
 }
 
 static void bdf_free(mdlc_solver *s)
@@ -606,7 +612,7 @@ static int bdf_advance(mdlc_solver *s, double tout)
         }
         if (st == MDLC_DISCARD) {
             s->n_newton_fails++;
-            if (++conv_fails > 20 || w->h * 0.25 < hmin) {
+            if (++conv_fails > 20 || !(w->h * 0.25 >= hmin)) { /* also NaN */
                 current_state(w, s->x);
                 s->t = w->tn;
                 return mdlc_solver_fail(w->tn, "bdf: step size too small (h=%g) after repeated "
@@ -635,7 +641,7 @@ static int bdf_advance(mdlc_solver *s, double tout)
             if (w->raised) /* raising the order did not pay: not again for a while */
                 w->no_raise = 2 * (w->k + 2);
             w->raised = 0;
-            if (w->h * r < hmin) {
+            if (!(w->h * r >= hmin)) { /* also NaN */
                 current_state(w, s->x);
                 s->t = w->tn;
                 return mdlc_solver_fail(w->tn, "bdf: step size too small (h=%g)", w->h * r);

@@ -6,13 +6,21 @@
  * set), then runs mdlc_sim_run on mdlc_generated_model with a CSV writer.
  * Exit status: 0 success (also --help and --list-vars), 1 bad command line
  * or parameter, 2 the simulation failed (the CSV keeps the rows written).
+ *
+ * Signals: SIGXFSZ is ignored (a file-size limit then fails the write with
+ * EFBIG, reported like a full disk); SIGINT, SIGTERM and SIGHUP, which the
+ * CSV writer holds off while it writes a row, print what the file holds and
+ * then end the process by the same signal, as the default action would.
  */
+#define _POSIX_C_SOURCE 200809L
 #include <ctype.h>
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
+#include <signal.h>
+#include <unistd.h>
 
 #include "mdlc_csv.h"
 #include "mdlc_report.h"
@@ -278,6 +286,63 @@ static void print_stats(const mdlc_solver_stats *st)
             st->cpu_time);
 }
 
+/* the result file being written, for the signal handler */
+static const mdlc_csv *volatile current_csv;
+
+static size_t append(char *buf, size_t at, size_t size, const char *s)
+{
+    while (*s && at + 1 < size)
+        buf[at++] = *s++;
+    return at;
+}
+
+/* Async-signal-safe: only write(2), no stdio. The writer blocks these signals
+ * while it writes, so the row count and the file agree here. */
+static void stop_on_signal(int sig)
+{
+    char msg[600], digits[24];
+    size_t n = append(msg, 0, sizeof msg, "sim: error: stopped by ");
+    n = append(msg, n, sizeof msg,
+               sig == SIGINT ? "SIGINT" : sig == SIGTERM ? "SIGTERM" : "SIGHUP");
+    const mdlc_csv *c = current_csv;
+    if (c && c->fd >= 0 && c->fd != STDOUT_FILENO) {
+        long rows = c->rows;
+        int k = (int)sizeof digits - 1;
+        digits[k] = '\0';
+        do
+            digits[--k] = (char)('0' + rows % 10);
+        while ((rows /= 10) > 0 && k > 0);
+        n = append(msg, n, sizeof msg, "; '");
+        n = append(msg, n, sizeof msg, c->path);
+        n = append(msg, n, sizeof msg, "' holds the header and ");
+        n = append(msg, n, sizeof msg, digits + k);
+        n = append(msg, n, sizeof msg, c->rows == 1 ? " whole row" : " whole rows");
+    }
+    n = append(msg, n, sizeof msg, "\n");
+    if (write(STDERR_FILENO, msg, n) < 0) {
+        /* nothing to do: the process ends anyway */
+    }
+    signal(sig, SIG_DFL);
+    raise(sig);
+}
+
+static void install_signal_handlers(void)
+{
+    struct sigaction sa;
+    memset(&sa, 0, sizeof sa);
+    sa.sa_handler = stop_on_signal;
+    sigemptyset(&sa.sa_mask);
+    sa.sa_flags = SA_RESETHAND;
+    int sigs[] = {SIGINT, SIGTERM, SIGHUP};
+    for (int i = 0; i < 3; i++) {
+        struct sigaction old;
+        /* a signal the parent ignores (nohup, a background job's SIGINT) stays ignored */
+        if (sigaction(sigs[i], NULL, &old) == 0 && old.sa_handler != SIG_IGN)
+            sigaction(sigs[i], &sa, NULL);
+    }
+    signal(SIGXFSZ, SIG_IGN);
+}
+
 static int run(const mdlc_model *m, int argc, char **argv, double *p)
 {
     mdlc_sim_options o;
@@ -339,13 +404,8 @@ static int run(const mdlc_model *m, int argc, char **argv, double *p)
             break;
         }
     }
-    if (!(o.interval > 0))
-        return usage_error("the output interval must be positive (got %g)", o.interval);
-    if (o.stop_time < o.start_time)
-        return usage_error("the stop time (%g) is before the start time (%g)", o.stop_time,
-                           o.start_time);
-    if (!(o.tolerance > 0))
-        return usage_error("the tolerance must be positive (got %g)", o.tolerance);
+    if (mdlc_sim_check_options(&o) != MDLC_OK)
+        return 1; /* reported */
     if (list) {
         if (m->bind_parameters(p) >= MDLC_DISCARD)
             return usage_error("computing the bound parameters failed");
@@ -372,12 +432,16 @@ static int run(const mdlc_model *m, int argc, char **argv, double *p)
     int rc = 1;
     if (want_stats)
         o.stats = &stats;
+    install_signal_handlers();
+    current_csv = &csv;
     if (mdlc_csv_open_columns(&csv, output, m, columns, n_columns) == MDLC_OK) {
         rc = mdlc_sim_run(m, &o, p, &csv) == MDLC_OK ? 0 : 2;
         if (mdlc_csv_close(&csv) != MDLC_OK)
             rc = 2;
         if (want_stats)
             print_stats(&stats);
+    } else if (csv.header_done) {
+        rc = 2; /* the header's write failed: the output, not the command line */
     }
     free(def);
     free(columns);

@@ -5,10 +5,21 @@
  * Numbers are formatted by mdlc_format_g15, which gives exactly the bytes
  * of printf's "%.15g" but about ten times faster: a large model writes
  * millions of numbers, and printf's exact decimal conversion dominated the
- * simulator's run time. Each row is built in one buffer and written with
- * one fwrite.
+ * simulator's run time.
+ *
+ * Whole rows only: each row is built in one buffer and written with write(2)
+ * (no stdio buffer that could hold part of it) while SIGINT, SIGTERM, SIGHUP
+ * and SIGPIPE are blocked, so a signal takes effect between rows. A write
+ * that fails part-way (a full disk, a file-size limit) is undone with
+ * ftruncate back to the end of the last whole row when the output is a
+ * regular file; the error message says what the file then holds.
  */
+#define _POSIX_C_SOURCE 200809L
 #include <errno.h>
+#include <fcntl.h>
+#include <signal.h>
+#include <sys/stat.h>
+#include <unistd.h>
 #include <float.h>
 #include <math.h>
 #include <stdint.h>
@@ -20,21 +31,86 @@
 /* longest "%.15g" text: "-1.23456789012345e-308" (22) plus the comma */
 #define CELL_MAX 24
 
-static void put_quoted(FILE *f, const char *s)
+/* name in double quotes, an embedded '"' doubled, at s; returns the end */
+static char *put_quoted(char *s, const char *name)
 {
-    fputc('"', f);
-    for (; *s; s++) {
-        if (*s == '"')
-            fputc('"', f);
-        fputc(*s, f);
+    *s++ = '"';
+    for (; *name; name++) {
+        if (*name == '"')
+            *s++ = '"';
+        *s++ = *name;
     }
-    fputc('"', f);
+    *s++ = '"';
+    return s;
 }
 
-static int write_failed(mdlc_csv *c)
+/* What the file holds, for messages: "the header and 12 whole rows (up to t=0.5)". */
+static void describe_contents(const mdlc_csv *c, char *buf, size_t size)
 {
-    mdlc_report(MDLC_ERROR, "cannot write '%s': %s", c->path, strerror(errno));
+    if (c->rows == 0)
+        snprintf(buf, size, "the header and no rows");
+    else
+        snprintf(buf, size, "the header and %ld whole row%s (up to t=%.15g)", c->rows,
+                 c->rows == 1 ? "" : "s", c->last_time);
+}
+
+static int write_failed(mdlc_csv *c, int err, int partial_left)
+{
+    char holds[160];
+    describe_contents(c, holds, sizeof holds);
+    const char *why = err == ENOSPC ? "the disk is full"
+                      : err == EFBIG ? "the file size limit is reached"
+                      : err == EPIPE ? "the reader closed the pipe"
+                                     : strerror(err);
+    c->failed = 1;
+    if (c->header_done)
+        mdlc_report(MDLC_ERROR, "cannot write '%s': %s; it holds %s%s; the run stops", c->path,
+                    why, holds, partial_left ? ", then a partial row that could not be removed" : "");
+    else
+        mdlc_report(MDLC_ERROR, "cannot write the header of '%s': %s", c->path, why);
     return MDLC_ERROR;
+}
+
+/* Write len bytes whole, with the stopping signals blocked; on a failure remove
+ * what was written of them (regular files) and report. A data row (row: 1, at
+ * time t) is counted before the signals are let through again, so that a
+ * handler sees the count that matches the file. */
+static int write_whole(mdlc_csv *c, const char *buf, size_t len, int row, double t)
+{
+    sigset_t block, old;
+    sigemptyset(&block);
+    sigaddset(&block, SIGINT);
+    sigaddset(&block, SIGTERM);
+    sigaddset(&block, SIGHUP);
+    sigaddset(&block, SIGPIPE);
+    sigprocmask(SIG_BLOCK, &block, &old);
+    size_t done = 0;
+    int err = 0;
+    while (done < len) {
+        ssize_t n = write(c->fd, buf + done, len - done);
+        if (n > 0) {
+            done += (size_t)n;
+        } else if (n < 0 && errno == EINTR) {
+            continue;
+        } else {
+            err = n < 0 ? errno : EIO;
+            break;
+        }
+    }
+    int partial_left = 0;
+    if (err && done > 0) /* undo the part written: only whole rows stay */
+        partial_left = !c->regular || ftruncate(c->fd, (off_t)c->bytes) != 0;
+    if (!err) {
+        c->bytes += (long long)len;
+        if (row) {
+            c->rows++;
+            c->last_time = t;
+        }
+    }
+    /* a pending signal acts here, between rows: a SIGPIPE for EPIPE ends the
+     * process quietly (unless it is ignored: then the error is reported) */
+    sigprocmask(SIG_SETMASK, &old, NULL);
+    return err ? write_failed(c, err, partial_left) : MDLC_OK;
 }
 
 /*
@@ -248,6 +324,7 @@ int mdlc_csv_open_columns(mdlc_csv *c, const char *path, const mdlc_model *model
                           const int *columns, int n_columns)
 {
     memset(c, 0, sizeof *c);
+    c->fd = -1;
     c->path = path;
     c->n_cols = columns ? n_columns : model->n_vars;
 #ifdef FAST_G15
@@ -275,19 +352,39 @@ int mdlc_csv_open_columns(mdlc_csv *c, const char *path, const mdlc_model *model
         free_rows(c);
         return MDLC_ERROR;
     }
-    c->f = strcmp(path, "-") == 0 ? stdout : fopen(path, "w");
-    if (!c->f) {
-        mdlc_report(MDLC_ERROR, "cannot create '%s': %s", path, strerror(errno));
+    size_t header_len = 8;
+    for (int k = 0; k < c->n_cols; k++)
+        header_len += 2 * strlen(model->vars[c->columns ? c->columns[k] : k].name) + 3;
+    char *header = malloc(header_len);
+    if (!header) {
+        mdlc_report(MDLC_ERROR, "out of memory for the header of '%s'", path);
         free_rows(c);
         return MDLC_ERROR;
     }
-    put_quoted(c->f, "time");
-    for (int k = 0; k < c->n_cols; k++) {
-        fputc(',', c->f);
-        put_quoted(c->f, model->vars[c->columns ? c->columns[k] : k].name);
+    if (strcmp(path, "-") == 0) {
+        fflush(stdout); /* the rows go to its descriptor directly */
+        c->fd = STDOUT_FILENO;
+    } else {
+        c->fd = open(path, O_WRONLY | O_CREAT | O_TRUNC, 0666);
+        if (c->fd < 0) {
+            mdlc_report(MDLC_ERROR, "cannot create '%s': %s", path, strerror(errno));
+            free(header);
+            free_rows(c);
+            return MDLC_ERROR;
+        }
     }
-    fputc('\n', c->f);
-    return fflush(c->f) == 0 && !ferror(c->f) ? MDLC_OK : write_failed(c);
+    struct stat info;
+    c->regular = fstat(c->fd, &info) == 0 && S_ISREG(info.st_mode);
+    char *s = put_quoted(header, "time");
+    for (int k = 0; k < c->n_cols; k++) {
+        *s++ = ',';
+        s = put_quoted(s, model->vars[c->columns ? c->columns[k] : k].name);
+    }
+    *s++ = '\n';
+    int st = write_whole(c, header, (size_t)(s - header), 0, 0.0);
+    free(header);
+    c->header_done = 1;
+    return st;
 }
 
 int mdlc_csv_write_row(mdlc_csv *c, double t, const double *v)
@@ -310,22 +407,19 @@ int mdlc_csv_write_row(mdlc_csv *c, double t, const double *v)
         }
     }
     *s++ = '\n';
-    size_t len = (size_t)(s - c->buf);
-    if (fwrite(c->buf, 1, len, c->f) != len || fflush(c->f) != 0 || ferror(c->f))
-        return write_failed(c);
-    c->rows++;
-    c->last_time = t;
-    return MDLC_OK;
+    if (c->failed)
+        return MDLC_ERROR; /* reported when it failed */
+    return write_whole(c, c->buf, (size_t)(s - c->buf), 1, t);
 }
 
 int mdlc_csv_close(mdlc_csv *c)
 {
     int st = MDLC_OK;
     free_rows(c);
-    if (!c->f)
+    if (c->fd < 0)
         return st;
-    if (c->f == stdout ? fflush(c->f) != 0 : fclose(c->f) != 0)
-        st = write_failed(c);
-    c->f = NULL;
+    if (c->fd != STDOUT_FILENO && close(c->fd) != 0 && !c->failed)
+        st = write_failed(c, errno, 0);
+    c->fd = -1;
     return st;
 }

@@ -14,6 +14,8 @@
  * drawn on stderr when it is a terminal and the run is not quiet.
  */
 #define _POSIX_C_SOURCE 200112L
+#include <float.h>
+#include <limits.h>
 #include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
@@ -37,12 +39,68 @@ void mdlc_sim_default_options(const mdlc_model *model, mdlc_sim_options *o)
     o->stats = NULL;
 }
 
-long mdlc_sim_output_count(const mdlc_sim_options *o)
+/* The number of intervals, computed in double (it may not fit a long). */
+static double interval_count(const mdlc_sim_options *o)
 {
     double span = o->stop_time - o->start_time;
     if (!(span > 0) || !(o->interval > 0))
-        return 1;
-    return 1 + (long)ceil(span / o->interval - 1e-9);
+        return 0.0;
+    return ceil(span / o->interval - 1e-9);
+}
+
+/* Rows are counted in a long and their times are t0 + k*interval with k exact
+ * in a double: at most 2^53 of them. */
+#define MAX_INTERVALS 9007199254740991.0
+
+int mdlc_sim_check_options(const mdlc_sim_options *o)
+{
+    double t0 = o->start_time, t1 = o->stop_time;
+    if (!isfinite(t0) || !isfinite(t1) || !isfinite(o->interval) || !isfinite(o->tolerance)) {
+        mdlc_report(MDLC_ERROR, "the start time, stop time, interval and tolerance must be finite"
+                    " numbers");
+        return MDLC_ERROR;
+    }
+    if (!(o->interval > 0)) {
+        mdlc_report(MDLC_ERROR, "the output interval must be positive (got %g)", o->interval);
+        return MDLC_ERROR;
+    }
+    if (t1 < t0) {
+        mdlc_report(MDLC_ERROR, "the stop time (%g) is before the start time (%g)", t1, t0);
+        return MDLC_ERROR;
+    }
+    if (!(o->tolerance > 0 && o->tolerance < 1)) {
+        mdlc_report(MDLC_ERROR, "the tolerance must be between 0 and 1, exclusive (got %g)",
+                    o->tolerance);
+        return MDLC_ERROR;
+    }
+    if (!isfinite(t1 - t0)) {
+        mdlc_report(MDLC_ERROR, "the time span from %g to %g is too large to compute with", t0, t1);
+        return MDLC_ERROR;
+    }
+    double n = interval_count(o);
+    if (!(n <= MAX_INTERVALS) || (double)LONG_MAX < n + 1) {
+        mdlc_report(MDLC_ERROR, "%g output intervals of %g from %g to %g are too many to write"
+                    " (at most %.0f); choose a larger interval", n, o->interval, t0, t1,
+                    MAX_INTERVALS);
+        return MDLC_ERROR;
+    }
+    /* consecutive output times must differ as doubles */
+    double t_big = fmax(fabs(t0), fabs(t1));
+    if (t1 > t0 && o->interval <= 4.0 * DBL_EPSILON * t_big) {
+        mdlc_report(MDLC_ERROR, "the output interval %g is below the resolution of the time"
+                    " values near %g (%g); choose a larger interval", o->interval, t_big,
+                    DBL_EPSILON * t_big);
+        return MDLC_ERROR;
+    }
+    return MDLC_OK;
+}
+
+long mdlc_sim_output_count(const mdlc_sim_options *o)
+{
+    double n = interval_count(o);
+    if (!(n <= MAX_INTERVALS) || (double)LONG_MAX < n + 1)
+        return -1;
+    return 1 + (long)n;
 }
 
 double mdlc_sim_output_time(const mdlc_sim_options *o, long k)
@@ -103,6 +161,16 @@ static int row_changed(int n, const double *a, const double *b)
     return changed;
 }
 
+/* The error control has cut the step to within 1e8 of the smallest step at
+ * the solver's time: a blow-up (x' = x^2 near its pole) looks like this just
+ * before the solver fails, and its last rows, though accepted, are values of
+ * a solution the error test could no longer follow. */
+static int collapsing(const mdlc_sim_options *o, const mdlc_solver *s)
+{
+    return !o->solver->fixed_step && s->model->n_states > 0 && s->h > 0 &&
+           s->h < 1e8 * mdlc_solver_hmin(s->t);
+}
+
 static void terminated(double t)
 {
     mdlc_report(MDLC_OK, "the model called terminate() at t=%.15g: the simulation stops there", t);
@@ -116,11 +184,14 @@ int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc
     double t = o->start_time;
     double h = o->solver->fixed_step ? (o->step > 0 ? o->step : o->interval) : 0.0;
     long n_out = mdlc_sim_output_count(o);
+    if (mdlc_sim_check_options(o) != MDLC_OK)
+        return MDLC_ERROR;
     double *x = calloc((size_t)ns + 1, sizeof *x), *dx = calloc((size_t)ns + 1, sizeof *dx);
     double *v = calloc((size_t)n_work + 1, sizeof *v);
     double *before = calloc((size_t)(n_work + ns) + 1, sizeof *before); /* x, v at the event */
     double *held = calloc((size_t)n_work + 1, sizeof *held), t_held = 0.0; /* a deferred row */
-    int holding = 0;
+    double h_at_hold = 0.0;
+    int holding = 0, suspect = 0, on_boundary = 0; /* suspect: held because the step had collapsed */
     mdlc_solver s = {0};
     mdlc_events ev = {0};
     clock_t c0 = clock(), c_out = 0;
@@ -163,16 +234,21 @@ int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc
             goto done;
         t = s.t;
         /* a held output row: an event right after it (within 1e-10*max(1,|t|)) stands for it */
-        if (holding && !(found && t - t_held <= 1e-10 * fmax(1.0, fabs(t))) &&
+        if (holding && !(found && on_boundary && t - t_held <= 1e-10 * fmax(1.0, fabs(t))) &&
             write_row(m, out, t_held, held, &c_out) != MDLC_OK)
             goto done;
-        holding = 0;
+        holding = suspect = 0;
         if (!found) { /* v is consistent with (tout, x) */
-            if (mdlc_events_on_boundary(&ev) && k + 1 < n_out) {
-                /* some g is exactly 0 here: an event may follow at once; hold the row */
+            int collapsed = collapsing(o, &s);
+            on_boundary = mdlc_events_on_boundary(&ev);
+            if ((on_boundary || collapsed) && k + 1 < n_out) {
+                /* some g is exactly 0 here: an event may follow at once; or the step
+                 * has collapsed and a failure may follow: hold the row */
                 memcpy(held, v, (size_t)n_work * sizeof *v);
                 t_held = t;
                 holding = 1;
+                suspect = collapsed;
+                h_at_hold = s.h;
             } else if (write_row(m, out, t, v, &c_out) != MDLC_OK) {
                 goto done;
             }
@@ -239,7 +315,13 @@ int mdlc_sim_run(const mdlc_model *m, const mdlc_sim_options *o, double *p, mdlc
         goto done;
     st = MDLC_OK;
 done:
-    if (holding)
+    /* a row held at a collapsed step is dropped when the run failed with the step
+     * still collapsed (not for a failed write, an assert at a normal step size) */
+    if (holding && suspect && st != MDLC_OK && !(out && out->failed) && collapsing(o, &s))
+        mdlc_report(MDLC_ERROR, "the row at t=%.15g is not written: the error control had cut the"
+                    " step to %g there, and the solver failed right after it (the solution"
+                    " probably grows without bound near t=%.15g)", t_held, h_at_hold, s.t);
+    else if (holding)
         write_row(m, out, t_held, held, &c_out);
     if (show)
         mdlc_report_progress(NULL);

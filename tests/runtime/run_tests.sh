@@ -185,6 +185,17 @@ sim 1 decay --solver euler
 has stderr "unknown solver 'euler'"
 sim 1 decay --step 0
 sim 1 decay --tolerance -1
+sim 1 decay --tolerance 1
+has stderr "between 0 and 1"
+# impossible output grids: refused before the file is created
+sim 1 decay --stop-time 1e15 --interval 1e-4 --output grid.csv
+has stderr "too many"
+[ -e "$out/grid.csv" ] && fail "grid.csv created" || ok
+sim 1 decay --interval 1e-300
+sim 1 decay --start-time -1e308 --stop-time 1e308
+has stderr "too large"
+sim 1 decay --start-time 1e6 --stop-time 1000001 --interval 1e-11
+has stderr "resolution"
 sim 1 decay positional
 sim 1 decay --output /nonexistent-dir/x.csv
 
