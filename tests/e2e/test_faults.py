@@ -192,7 +192,9 @@ def test_mdlc_simulate_names_the_signal_that_killed_the_simulator(tmp_path):
 ])
 def test_an_impossible_output_grid_is_refused(sims, tmp_path, flags, words):
     out = tmp_path / "r.csv"
-    proc = subprocess.run([sims["rlc"], *flags, "--output", out], capture_output=True, text=True)
+    # (a timeout: a grid finer than the time resolution used to run forever)
+    proc = subprocess.run([sims["rlc"], *flags, "--output", out], capture_output=True, text=True,
+                          timeout=60)
     assert proc.returncode == 1 and words in proc.stderr, proc.stderr
     assert not out.exists()
 

@@ -199,6 +199,17 @@ has stderr "resolution"
 sim 1 decay positional
 sim 1 decay --output /nonexistent-dir/x.csv
 
+# a file-size limit: exit 2 (not SIGXFSZ), the file ends in a whole row, the message counts them
+(cd "$out" && ulimit -f 16 && ./decay --stop-time 1000 --interval 0.01 --output limited.csv \
+    >stdout 2>stderr)
+got=$?
+[ "$got" -eq 2 ] && ok || fail "decay under ulimit -f: exit $got, expected 2"
+has stderr "the file size limit is reached; it holds the header and"
+[ "$(tail -c 1 "$out/limited.csv" | od -An -c | tr -d ' ')" = '\n' ] && ok || fail "limited.csv: partial row"
+rows=$(($(wc -l <"$out/limited.csv") - 1))
+has stderr "holds the header and $rows whole rows"
+grep -qE 'runtime error:|Sanitizer' "$out/stderr" && fail "sanitizer report under ulimit -f" || ok
+
 # the algebraic loop model
 sim 0 loop --output loop.csv
 lines loop.csv 22
