@@ -39,7 +39,7 @@ static void logger2(const mdlc_fmu *f, int status, const char *category, const c
 
 #define INSTANCE(c)                                                                             \
     mdlc_fmu *f = (mdlc_fmu *)(c);                                                              \
-    if (f == NULL)                                                                              \
+    if (f == NULL || !mdlc_fmu_is_live(f)) /* NULL, freed or foreign: nothing to log to */    \
         return fmi2Error
 
 static fmi2Status status2(int st) { return (fmi2Status)st; }
@@ -103,7 +103,7 @@ void fmi2FreeInstance(fmi2Component c)
     mdlc_fmu *f = (mdlc_fmu *)c;
     void *g;
     void (*release)(void *);
-    if (f == NULL)
+    if (f == NULL || !mdlc_fmu_is_live(f)) /* a second free, or not an instance: nothing to do */
         return;
     g = f->glue;
     release = f->release;

@@ -31,7 +31,7 @@ static void logger3(const mdlc_fmu *f, int status, const char *category, const c
 
 #define INSTANCE(c)                                                                             \
     mdlc_fmu *f = (mdlc_fmu *)(c);                                                              \
-    if (f == NULL)                                                                              \
+    if (f == NULL || !mdlc_fmu_is_live(f)) /* NULL, freed or foreign: nothing to log to */    \
         return fmi3Error
 
 static fmi3Status status3(int st) { return (fmi3Status)st; }
@@ -121,7 +121,7 @@ void fmi3FreeInstance(fmi3Instance instance)
 {
     mdlc_fmu *f = (mdlc_fmu *)instance;
     void *g;
-    if (f == NULL)
+    if (f == NULL || !mdlc_fmu_is_live(f)) /* a second free, or not an instance: nothing to do */
         return;
     g = f->glue;
     mdlc_fmu_free(f);

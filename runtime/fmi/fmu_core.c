@@ -167,6 +167,32 @@ static void release_all(mdlc_fmu *f)
     release(f);
 }
 
+/* The live instances, a list through next_live: the FMI functions check their
+ * instance argument against it, so a call on a freed instance (a second
+ * FreeInstance, a DoStep after it) is refused instead of reading freed memory.
+ * Instances are few; the walk is short. (Not locked: the runtime's message
+ * buffer already asks that two instances not be called at once.) */
+static mdlc_fmu *live_instances;
+
+int mdlc_fmu_is_live(const void *p)
+{
+    const mdlc_fmu *f;
+    for (f = live_instances; f != NULL; f = f->next_live)
+        if ((const void *)f == p)
+            return 1;
+    return 0;
+}
+
+static void unregister(const mdlc_fmu *f)
+{
+    mdlc_fmu **link;
+    for (link = &live_instances; *link != NULL; link = &(*link)->next_live)
+        if (*link == f) {
+            *link = f->next_live;
+            return;
+        }
+}
+
 mdlc_fmu *mdlc_fmu_new(const char *name, int cosim, const char *token,
                        void *(*alloc)(size_t, size_t), void (*release)(void *),
                        mdlc_fmu_logger logger, void *glue, int logging_on)
@@ -252,6 +278,8 @@ mdlc_fmu *mdlc_fmu_new(const char *name, int cosim, const char *token,
         f->der_of_var[m->der_var_index[k]] = k;
     }
     mdlc_fmu_reset(f);
+    f->next_live = live_instances;
+    live_instances = f;
     mdlc_fmu_log(f, MDLC_OK, MDLC_LOG_EVENTS, "instantiated %s (%s) for %s", m->name, m->guid,
                  cosim ? "co-simulation" : "model exchange");
     return f;
@@ -259,8 +287,10 @@ mdlc_fmu *mdlc_fmu_new(const char *name, int cosim, const char *token,
 
 void mdlc_fmu_free(mdlc_fmu *f)
 {
-    if (f != NULL)
-        release_all(f);
+    if (f == NULL || !mdlc_fmu_is_live(f))
+        return;
+    unregister(f);
+    release_all(f);
 }
 
 int mdlc_fmu_reset(mdlc_fmu *f)
@@ -611,6 +641,9 @@ int mdlc_fmu_set_value(mdlc_fmu *f, const char *fn, unsigned vr, int type, doubl
     if (!(f->mode & (MDLC_FMU_INSTANTIATED | MDLC_FMU_INIT)))
         return mdlc_fmu_fail(f, MDLC_ERROR, "%s: '%s' can only be set before initialization ends",
                              fn, ref_name(f, vr));
+    if (!isfinite(value)) /* NaN or inf would only come back as NaN derivatives */
+        return mdlc_fmu_fail(f, MDLC_ERROR, "%s: '%s' (value reference %u) cannot be set to %g:"
+                             " only finite values are accepted", fn, ref_name(f, vr), vr, value);
     if (type == MDLC_FMU_BOOLEAN)
         value = value != 0.0 ? 1.0 : 0.0;
     if (vr < (unsigned)m->n_vars) {
@@ -660,6 +693,11 @@ int mdlc_fmu_set_states(mdlc_fmu *f, const char *fn, const double *x, size_t n)
     if (mdlc_fmu_allowed(f, fn, MDLC_FMU_EVENT | MDLC_FMU_CONT) != MDLC_OK ||
         check_count(f, fn, x, n, (size_t)m->n_states, "states") != MDLC_OK)
         return MDLC_ERROR;
+    for (k = 0; k < m->n_states; k++) /* all checked before any is taken */
+        if (!isfinite(x[k]))
+            return mdlc_fmu_fail(f, MDLC_ERROR, "%s: state %d ('%s') is %g: only finite values"
+                                 " are accepted", fn, k, m->vars[m->state_var_index[k]].name,
+                                 x[k]);
     for (k = 0; k < m->n_states; k++)
         if (f->x[k] != x[k]) {
             f->x[k] = x[k];
@@ -985,10 +1023,14 @@ int mdlc_fmu_directional(mdlc_fmu *f, const char *fn, const unsigned *unknowns, 
 
 /* ---------------------------------------------------------------- FMU states */
 
-/* The snapshot: a header, then p, x, dx, v, x_start (doubles) and x_start_set (bytes).
- * The same bytes are the serialized form. */
+/* The snapshot: a header, then p, x, dx, v, x_start (doubles) and x_start_set (bytes),
+ * then a 64-bit FNV-1a checksum of everything before it. The same bytes are the
+ * serialized form; a state whose version is not this one's, or whose checksum does
+ * not match (a byte damaged in a file or in memory), is refused. */
+#define SNAPSHOT_VERSION 2u /* 1: no version field, no checksum */
 typedef struct {
     char magic[8];
+    unsigned version;
     char token[64];
     int n_states, n_vars, n_params, cosim;
     unsigned mode;
@@ -1002,13 +1044,28 @@ typedef struct {
     unsigned char bytes[1];
 } snapshot;
 
-static const char SNAPSHOT_MAGIC[8] = {'m', 'd', 'l', 'c', 'F', 'M', 'U', '1'};
+static const char SNAPSHOT_MAGIC[8] = {'m', 'd', 'l', 'c', 'F', 'M', 'U', 'S'};
+
+#define CHECKSUM_SIZE 8
 
 static size_t snapshot_size(const mdlc_model *m)
 {
     return sizeof(snapshot_header) +
            sizeof(double) * (size_t)(m->n_params + 3 * m->n_states + work_size(m)) +
-           (size_t)m->n_states;
+           (size_t)m->n_states + CHECKSUM_SIZE;
+}
+
+/* FNV-1a (64 bits) of bytes[0..n), as 8 bytes, least significant first */
+static void checksum(const unsigned char *bytes, size_t n, unsigned char out[CHECKSUM_SIZE])
+{
+    unsigned long long h = 0xcbf29ce484222325ULL;
+    size_t i;
+    for (i = 0; i < n; i++) {
+        h ^= bytes[i];
+        h *= 0x100000001b3ULL;
+    }
+    for (i = 0; i < CHECKSUM_SIZE; i++)
+        out[i] = (unsigned char)(h >> (8 * i));
 }
 
 static snapshot *snapshot_new(mdlc_fmu *f, size_t size)
@@ -1040,6 +1097,7 @@ static void snapshot_fill(const mdlc_fmu *f, snapshot *s)
     unsigned char *out = s->bytes;
     memset(&h, 0, sizeof h);
     memcpy(h.magic, SNAPSHOT_MAGIC, sizeof h.magic);
+    h.version = SNAPSHOT_VERSION;
     strncpy(h.token, m->guid, sizeof h.token - 1);
     h.n_states = m->n_states;
     h.n_vars = m->n_vars;
@@ -1064,7 +1122,8 @@ static void snapshot_fill(const mdlc_fmu *f, snapshot *s)
     out = put(out, f->dx, sizeof(double) * (size_t)m->n_states);
     out = put(out, f->v, sizeof(double) * (size_t)work_size(m));
     out = put(out, f->x_start, sizeof(double) * (size_t)m->n_states);
-    put(out, f->x_start_set, (size_t)m->n_states);
+    out = put(out, f->x_start_set, (size_t)m->n_states);
+    checksum(s->bytes, (size_t)(out - s->bytes), out);
 }
 
 /* MDLC_OK when bytes[0..size) is a snapshot of this model for this kind of instance */
@@ -1072,13 +1131,24 @@ static int snapshot_check(mdlc_fmu *f, const char *fn, const unsigned char *byte
 {
     const mdlc_model *m = f->model;
     snapshot_header h;
+    unsigned char sum[CHECKSUM_SIZE];
     if (size != snapshot_size(m))
         return mdlc_fmu_fail(f, MDLC_ERROR, "%s: an FMU state of %lu bytes is not one of this"
                              " FMU (%lu bytes)", fn, (unsigned long)size,
                              (unsigned long)snapshot_size(m));
     memcpy(&h, bytes, sizeof h);
     h.token[sizeof h.token - 1] = '\0';
-    if (memcmp(h.magic, SNAPSHOT_MAGIC, sizeof h.magic) != 0 || strcmp(h.token, m->guid) != 0 ||
+    if (memcmp(h.magic, SNAPSHOT_MAGIC, sizeof h.magic) != 0)
+        return mdlc_fmu_fail(f, MDLC_ERROR, "%s: the bytes are not an FMU state of an mdlc FMU",
+                             fn);
+    checksum(bytes, size - CHECKSUM_SIZE, sum);
+    if (memcmp(sum, bytes + size - CHECKSUM_SIZE, CHECKSUM_SIZE) != 0)
+        return mdlc_fmu_fail(f, MDLC_ERROR, "%s: the FMU state is damaged (its checksum does not"
+                             " match its contents)", fn);
+    if (h.version != SNAPSHOT_VERSION)
+        return mdlc_fmu_fail(f, MDLC_ERROR, "%s: the FMU state has format version %u, this FMU"
+                             " reads version %u", fn, h.version, SNAPSHOT_VERSION);
+    if (strcmp(h.token, m->guid) != 0 ||
         h.n_states != m->n_states || h.n_vars != m->n_vars || h.n_params != m->n_params)
         return mdlc_fmu_fail(f, MDLC_ERROR, "%s: the FMU state belongs to another model", fn);
     if (h.cosim != f->cosim)

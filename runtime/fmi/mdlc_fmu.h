@@ -148,6 +148,7 @@ struct mdlc_fmu {
     double *event_x;  /* n_states */
     double *event_dx; /* n_states */
     double *event_v;  /* n_work */
+    mdlc_fmu *next_live; /* the registry of live instances (mdlc_fmu_is_live) */
 };
 
 /* ---- life cycle */
@@ -156,6 +157,11 @@ mdlc_fmu *mdlc_fmu_new(const char *name, int cosim, const char *token,
                        void *(*alloc)(size_t, size_t), void (*release)(void *),
                        mdlc_fmu_logger logger, void *glue, int logging_on);
 void mdlc_fmu_free(mdlc_fmu *f);
+/* Whether p is an instance made by mdlc_fmu_new and not yet freed. Every FMI
+ * call checks its instance with it before touching it: a freed or foreign
+ * pointer is refused with an error (nothing can be logged without a live
+ * instance), a second free does nothing. */
+int mdlc_fmu_is_live(const void *p);
 int mdlc_fmu_reset(mdlc_fmu *f);
 
 /* ---- checks and messages */
