@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 MDLC   := $(VENV)/bin/mdlc
 OUT    ?= out
 
-.PHONY: setup run test test-python test-runtime bench bench-quick golden clean
+.PHONY: setup run test test-python test-runtime bench bench-quick golden compliance msl clean
 
 setup: $(VENV)/.installed
 
@@ -41,6 +41,15 @@ bench-quick: setup
 
 golden: setup
 	$(PY) tests/golden/regenerate.py
+
+# the Modelica compliance suite (../shared/modelica-compliance) and the MSL
+# examples (../shared/msl): write docs/compliance.md and docs/msl.md, and add
+# what is newly right to the ratchets that `make test` checks
+compliance: setup
+	$(PY) tests/compliance/run.py --update
+
+msl: setup
+	$(PY) tests/msl/run.py --update
 
 clean:
 	rm -rf build $(OUT) .pytest_cache

@@ -56,6 +56,8 @@ _TOKEN = re.compile(r"""
 CLASS_KEYWORDS = {"model", "block", "class", "package", "connector", "record", "function",
                   "type", "operator"}
 _ANNOTATIONS = ("experiment", "__ModelicaAssociation")
+# `function f(x = 1)` after these is a function argument (MLS 12.4.2.1), not a class
+_IN_EXPRESSION = {"(", ",", "=", ":=", "{", "["}
 
 
 @dataclass
@@ -104,13 +106,13 @@ def scan_classes(path: Path) -> list[ClassText]:
             within = "".join(t[1] for t in toks[i + 1:j]).split(".") if j > i + 1 else []
             i = j + 1
         elif word == "end":
-            if stack and value(i + 1) == stack[-1].name and value(i + 2) == ";":
+            if stack and value(i + 1) == stack[-1].name:  # (`end B constrainedby A;` too)
                 stack.pop()
-                i += 3
+                i += 2
             else:
                 i += 1  # end if / end for / x[end]
         elif word in CLASS_KEYWORDS and toks[i][0] == "ident" and i + 1 < len(toks) \
-                and toks[i + 1][0] == "ident":
+                and toks[i + 1][0] == "ident" and value(i - 1) not in _IN_EXPRESSION:
             kind, j = word, i + 1
             if word == "operator" and value(j) in ("record", "function"):
                 kind, j = value(j), j + 1
@@ -195,6 +197,16 @@ class Facts:
     wall_s: float = 0.0
 
 
+def load_script(path: Path, name: str):
+    """Import a runner script (tests/*/run.py) as module `name`, for its tests."""
+    import importlib.util
+    spec = importlib.util.spec_from_file_location(name, path)
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # dataclasses look their module up while it loads
+    spec.loader.exec_module(module)
+    return module
+
+
 def first_line(text: str) -> str:
     for line in text.splitlines():
         if line.strip():
@@ -213,6 +225,7 @@ def _worker_main() -> None:
     from mdlc.driver import compile_model, load
     from mdlc.ir.source import MdlcError
     tmp = Path(tempfile.mkdtemp(prefix="mdlc-suite-"))
+    proto.write(json.dumps({"ready": True}) + "\n")  # (a case's time starts after the imports)
     for line in sys.stdin:
         request = json.loads(line)
         case, run_timeout = Case(**request["case"]), request["run_timeout"]
@@ -304,6 +317,7 @@ class _Worker:
             start_new_session=True, preexec_fn=_limit_memory)
         self.buffer = b""
         self.case: Case | None = None
+        self.ready = False  # mdlc imported
         self.phase = "compile"
         self.started = self.deadline = 0.0
 
@@ -372,15 +386,18 @@ def run_cases(cases: list[Case], jobs: int | None = None, progress=None,
     try:
         while pending or any(w.case for w in workers):
             for w in workers:
-                if w.case is None and pending:
+                if w.ready and w.case is None and pending:
                     w.send(pending.popleft(), limits)
             now = time.perf_counter()
-            wait = min((w.deadline for w in workers if w.case), default=now + 1) - now
+            wait = min((w.deadline for w in workers if w.case), default=now + 0.2) - now
             for key, _ in sel.select(timeout=max(0.0, wait)):
                 w = key.data
                 msgs = w.messages()
                 if msgs is None:  # died: a crash of mdlc itself, or the memory limit
                     code = w.proc.wait()
+                    if not w.ready:
+                        raise RuntimeError(f"a worker did not start (exit {code}): "
+                                           + Path(w.log.name).read_text()[-2000:])
                     why = f"signal {signal.Signals(-code).name}" if code < 0 else f"exit {code}"
                     if w.case is not None:
                         finish(w, Facts(w.case.name, w.phase, "internal",
@@ -389,7 +406,9 @@ def run_cases(cases: list[Case], jobs: int | None = None, progress=None,
                     spawn()
                     continue
                 for msg in msgs:
-                    if msg.get("phase") == "run":
+                    if msg.get("ready"):
+                        w.ready = True
+                    elif msg.get("phase") == "run":
                         w.phase = "run"
                         w.deadline = time.perf_counter() + limits.run_s + limits.slack_s
                     elif w.case is not None:
