@@ -14,8 +14,9 @@ StopTime of its `experiment` annotation (default 1 s). Its outcome:
   REJECTED        a valid (shouldPass = true) model rejected at compile time
   RUNTIME_FAIL    the simulator failed (for an invalid model: not by an assert)
   ACCEPTED        an invalid (shouldPass = false) model compiled and simulated
-  WRONG_REASON    an invalid model rejected, but by a missing-feature message or
-                  one without a position (or before mdlc loads the suite at all)
+  WRONG_REASON    an invalid model rejected, but for a feature mdlc lacks (see
+                  missing_feature), or by a message without a position, or
+                  while mdlc does not load the suite's library at all
   INTERNAL_ERROR  a Python exception other than MdlcError, gcc failing on
                   generated C, a crashed simulator or compiler process
   TIMEOUT         compile or run past its limit (30 s each)
@@ -29,6 +30,7 @@ from __future__ import annotations
 
 import argparse
 import collections
+import json
 import re
 import subprocess
 import sys
@@ -47,9 +49,38 @@ DEFAULT_STOP = 1.0
 # a test of the suite's library loading: an empty model extending Icons.TestCase
 PROBE = "ModelicaCompliance.Template"
 
-# a rejection naming a feature mdlc lacks is not a rejection for the test's rule
-MISSING_FEATURE = re.compile(r"not supported|unsupported|not implemented|not yet|supports no|"
-                             r"by mdlc|mdlc does not|cannot yet", re.I)
+# A rejection of an invalid model counts only when it is for a rule of the
+# language, not for something mdlc lacks. Three signs of the latter:
+# mdlc's own words for its limits (today's messages: "not supported", the
+# terminal-graph requirements of connectors, implicit for ranges, function
+# variable types) ...
+MISSING_FEATURE = re.compile(
+    r"not supported|unsupported|not implemented|not yet|only supported|supports no|by mdlc|"
+    r"mdlc does not|cannot yet|exactly one across and one flow|potential of its node is undefined|"
+    r"must be Real, Integer or Boolean|needs a range", re.I)
+# ... a parse error (every file of the suite is valid Modelica syntax: the invalid
+# tests break rules of the later chapters, never the grammar) ...
+PARSE_ERROR = re.compile(r"error: unexpected (?:.*; expected |end of file|character)")
+# ... and a builtin class or function of the MLS reported as unknown.
+MLS_BUILTINS = set("""
+    Real Integer Boolean String StateSelect AssertionLevel ExternalObject Clock Connections
+    abs sign sqrt div mod rem ceil floor integer sin cos tan asin acos atan atan2 sinh cosh
+    tanh exp log log10 der delay cardinality homotopy semiLinear inStream actualStream
+    spatialDistribution getInstanceName initial terminal noEvent smooth sample pre edge change
+    reinit promote ndims size scalar vector matrix identity diagonal zeros ones fill linspace
+    min max sum product transpose outerProduct symmetric cross skew cat array assert terminate
+    hold subSample superSample shiftSample backSample noClock previous interval firstTick
+    ModelicaError ModelicaMessage ModelicaFormatError ModelicaFormatMessage""".split())
+_UNKNOWN = re.compile(r"unknown (?:function|class|name) '([^'.]*)")
+
+
+def missing_feature(message: str) -> bool:
+    """Whether a rejection names something mdlc lacks rather than a rule broken."""
+    m = _UNKNOWN.search(message)
+    return bool(MISSING_FEATURE.search(message) or PARSE_ERROR.search(message)
+                or (m and m.group(1) in MLS_BUILTINS))
+
+
 OUTCOMES = ("PASS", "REJECTED", "RUNTIME_FAIL", "ACCEPTED", "WRONG_REASON", "INTERNAL_ERROR",
             "TIMEOUT")
 
@@ -114,7 +145,7 @@ def classify(test: Test, facts: sr.Facts, library_loads: bool = True) -> tuple[s
     if facts.kind == "ok":
         return "ACCEPTED", ""
     if facts.stage == "compile":
-        right = facts.positioned and not MISSING_FEATURE.search(msg) and library_loads
+        right = facts.positioned and not missing_feature(msg) and library_loads
         return ("PASS" if right else "WRONG_REASON"), msg
     return ("PASS" if "assertion failed" in msg else "RUNTIME_FAIL"), msg
 
@@ -278,6 +309,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", metavar="TEXT", help="run only the tests whose name contains TEXT")
     ap.add_argument("--jobs", type=int, help="worker processes (default: one per core)")
     ap.add_argument("--suite", type=Path, default=SUITE, help="the suite's folder")
+    ap.add_argument("--json", type=Path, metavar="FILE", help="also write every outcome as JSON")
     ap.add_argument("-v", "--verbose", action="store_true", help="print every test's outcome")
     args = ap.parse_args(argv)
     if not suite_present(args.suite):
@@ -293,6 +325,11 @@ def main(argv: list[str] | None = None) -> int:
                   f"{_short(o.message, args.suite)}", flush=True)
     outcomes, loads, wall = run(tests, args.suite, args.jobs, progress)
     print(summary(outcomes, loads, wall))
+    if args.json:
+        args.json.write_text(json.dumps([
+            {"name": o.test.name, "category": o.test.category, "shouldPass": o.test.should_pass,
+             "outcome": o.outcome, "message": o.message, "stage": o.facts.stage,
+             "seconds": round(o.facts.wall_s, 3)} for o in outcomes], indent=1) + "\n")
     names = {t.name for t in tests}
     lost = regressions(outcomes, [n for n in read_right() if n in names])
     if args.update and not args.only:

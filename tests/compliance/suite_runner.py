@@ -40,7 +40,7 @@ SHARED = REPO.parent / "shared"  # CI keeps the suites next to the repository
 
 # a worker may not take more memory than this (a model that asks for 10^9
 # values must fail, not take the machine)
-WORKER_MEMORY = 6 << 30
+WORKER_MEMORY = 4 << 30
 
 
 # ------------------------------------------------------------ Modelica text
@@ -240,6 +240,9 @@ def _worker_main() -> None:
         except MdlcError as err:
             d = err.diagnostics[0] if err.diagnostics else None
             facts.message = first_line(str(err))
+            gcc = [line for line in str(err).splitlines()[1:] if "error:" in line]
+            if gcc:  # gcc's own first error says more than "compiling ... failed"
+                facts.message += " " + gcc[0].strip()[:200]
             facts.positioned = bool(d and d.span and d.span.line > 0)
             # gcc failing on generated C is mdlc's bug, not the model's
             facts.kind = "internal" if "bug in mdlc" in str(err) else "error"

@@ -29,6 +29,11 @@ def test_right_tests_stay_right():
     listed = set(right)
     tests = [t for t in run.discover() if t.name in listed]
     outcomes, _, _ = run.run(tests, cache=USER_CACHE)
+    # a timeout on a loaded machine is tried once more, alone
+    again = {o.test.name for o in outcomes if o.outcome == "TIMEOUT"}
+    if again:
+        retried, _, _ = run.run([t for t in tests if t.name in again], jobs=1, cache=USER_CACHE)
+        outcomes = [o for o in outcomes if o.test.name not in again] + retried
     lost = run.regressions(outcomes, right)
     assert not lost, (f"{len(lost)} of the {len(right)} tests in tests/compliance/right.txt "
                       "are no longer right:\n" + "\n".join(lost))

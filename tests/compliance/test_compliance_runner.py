@@ -107,6 +107,14 @@ def test_missing_feature_message_is_the_wrong_reason():
     assert run.classify(test, unsupported)[0] == "WRONG_REASON"
     assert run.classify(test, unpositioned)[0] == "WRONG_REASON"
     assert run.classify(test, rule)[0] == "PASS"
+    for message in ("X.mo:3:5: error: unexpected ','; expected ')'",
+                    "X.mo:3:5: error: unknown function 'delay'",
+                    "X.mo:3:5: error: unknown class 'Real'"):
+        assert run.classify(test, sr.Facts(test.name, "compile", "error", message, True))[0] \
+            == "WRONG_REASON", message
+    user_function = sr.Facts(test.name, "compile", "error", "X.mo:3:5: error: unknown function "
+                             "'f2'", True)
+    assert run.classify(test, user_function)[0] == "PASS"
 
 
 def test_hung_workers_are_killed_and_replaced(tmp_path):

@@ -26,6 +26,11 @@ def test_passing_examples_stay_passing():
     names = {name for _, name in passing}
     examples = [e for e in run.discover() if e.name in names]
     outcomes, _ = run.run(examples, cache=USER_CACHE)
+    # a timeout on a loaded machine is tried once more, alone
+    again = {o.example.name for o in outcomes if o.outcome == "TIMEOUT"}
+    if again:
+        retried, _ = run.run([e for e in examples if e.name in again], jobs=1, cache=USER_CACHE)
+        outcomes = [o for o in outcomes if o.example.name not in again] + retried
     lost = run.regressions(outcomes, passing)
     assert not lost, (f"{len(lost)} of the {len(passing)} lines of tests/msl/passing.txt "
                       "no longer hold:\n" + "\n".join(lost))
