@@ -14,9 +14,11 @@ StopTime of its `experiment` annotation (default 1 s). Its outcome:
   REJECTED        a valid (shouldPass = true) model rejected at compile time
   RUNTIME_FAIL    the simulator failed (for an invalid model: not by an assert)
   ACCEPTED        an invalid (shouldPass = false) model compiled and simulated
-  WRONG_REASON    an invalid model rejected, but for a feature mdlc lacks (see
-                  missing_feature), or by a message without a position, or
-                  while mdlc does not load the suite's library at all
+  WRONG_REASON    an invalid model rejected, but for a feature mdlc lacks (a
+                  parse error, mdlc's words for its limits, an MLS builtin
+                  reported unknown: missing_feature in tests/compliance/run.py),
+                  by a message without a position, or while mdlc does not load
+                  the suite's library at all
   INTERNAL_ERROR  a Python exception other than MdlcError, gcc failing on
                   generated C, a crashed simulator or compiler process
   TIMEOUT         compile or run past its limit (30 s each)
@@ -249,6 +251,8 @@ def render(outcomes: list[Outcome], loads: bool, wall: float, suite: Path = SUIT
     if not loads:
         lines += [f"**mdlc does not load the suite as a library yet** (`{PROBE}`, an empty test "
                   "model, fails): no rejection of an invalid model is counted as right.", ""]
+    legend = __doc__[__doc__.index("  PASS "):__doc__.index("\n\n`--update`")]
+    lines += ["The outcomes:", "", "```", legend.rstrip(), "```", ""]
     valid = [o for o in outcomes if o.test.should_pass]
     invalid = [o for o in outcomes if not o.test.should_pass]
     categories = sorted({o.test.category for o in outcomes})

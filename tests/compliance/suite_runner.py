@@ -14,7 +14,7 @@ Three parts:
   overruns is killed with its children and replaced;
 * the facts a case produces (`Facts`) and their timing.
 
-A worker is this file run as `python suite_runner.py --worker`: it reads one
+A worker is this file run as `python suite_runner.py --worker DIR`: it reads one
 JSON request per line on stdin and answers with JSON lines on stdout (a
 `{"phase": "run"}` line when the simulator starts, then the facts).
 """
@@ -25,6 +25,7 @@ import os
 import re
 import resource
 import selectors
+import shutil
 import signal
 import subprocess
 import sys
@@ -216,7 +217,7 @@ def first_line(text: str) -> str:
 
 # ------------------------------------------------------------ the worker
 
-def _worker_main() -> None:
+def _worker_main(tmp: Path) -> None:
     """Serve requests: compile in-process, build through the cache, run."""
     proto = os.fdopen(os.dup(1), "w", buffering=1)
     os.dup2(2, 1)  # whatever else prints goes to the log, not into the protocol
@@ -224,7 +225,6 @@ def _worker_main() -> None:
     from mdlc.build import build_executable, model_cache_path
     from mdlc.driver import compile_model, load
     from mdlc.ir.source import MdlcError
-    tmp = Path(tempfile.mkdtemp(prefix="mdlc-suite-"))
     proto.write(json.dumps({"ready": True}) + "\n")  # (a case's time starts after the imports)
     for line in sys.stdin:
         request = json.loads(line)
@@ -312,10 +312,11 @@ def _limit_memory() -> None:
 class _Worker:
     """One worker process and the case it is working on."""
 
-    def __init__(self, env: dict[str, str], log: Path) -> None:
-        self.log = open(log, "ab")
+    def __init__(self, env: dict[str, str], folder: Path) -> None:
+        folder.mkdir()
+        self.log = open(folder / "worker.log", "ab")
         self.proc = subprocess.Popen(
-            [sys.executable, str(Path(__file__).resolve()), "--worker"],
+            [sys.executable, str(Path(__file__).resolve()), "--worker", str(folder)],
             stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=self.log, env=env,
             start_new_session=True, preexec_fn=_limit_memory)
         self.buffer = b""
@@ -362,13 +363,13 @@ def run_cases(cases: list[Case], jobs: int | None = None, progress=None,
     if cache:
         env["MDLC_CACHE"] = cache
     _prebuild_runtime(env)
-    log_dir = Path(tempfile.mkdtemp(prefix="mdlc-suite-logs-"))
+    work = Path(tempfile.mkdtemp(prefix="mdlc-suite-"))  # a folder per worker: log, result
     pending, results = deque(cases), {}
     sel = selectors.DefaultSelector()
     workers: list[_Worker] = []
 
     def spawn() -> None:
-        w = _Worker(env, log_dir / f"worker{len(results)}-{time.monotonic_ns()}.log")
+        w = _Worker(env, work / f"worker{len(results)}-{time.monotonic_ns()}")
         workers.append(w)
         sel.register(w.proc.stdout, selectors.EVENT_READ, w)
 
@@ -426,6 +427,7 @@ def run_cases(cases: list[Case], jobs: int | None = None, progress=None,
     finally:
         for w in list(workers):
             retire(w)
+        shutil.rmtree(work, ignore_errors=True)
     return results
 
 
@@ -435,5 +437,5 @@ def _prebuild_runtime(env: dict[str, str]) -> None:
                     "runtime_library()"], env=env, check=True)
 
 
-if __name__ == "__main__" and sys.argv[1:] == ["--worker"]:
-    _worker_main()
+if __name__ == "__main__" and sys.argv[1:2] == ["--worker"]:
+    _worker_main(Path(sys.argv[2]))

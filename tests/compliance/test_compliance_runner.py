@@ -51,6 +51,8 @@ def _suite(root: Path, template: bool = True) -> Path:
     pkg = root / "ModelicaCompliance"
     (pkg / "Basics").mkdir(parents=True)
     (pkg / "package.mo").write_text("package ModelicaCompliance\nend ModelicaCompliance;\n")
+    (pkg / "Basics" / "package.mo").write_text("within ModelicaCompliance;\npackage Basics\n"
+                                               "end Basics;\n")
     if template:
         (pkg / "Template.mo").write_text(
             "within ModelicaCompliance;\nmodel Template\n  annotation(__ModelicaAssociation("
