@@ -5,7 +5,7 @@ PY     := $(VENV)/bin/python
 MDLC   := $(VENV)/bin/mdlc
 OUT    ?= out
 
-.PHONY: setup run test test-python test-runtime bench bench-quick golden docs clean
+.PHONY: setup run test test-python test-runtime bench bench-quick golden docs compliance msl fuzz clean
 
 setup: $(VENV)/.installed
 
@@ -45,6 +45,15 @@ golden: setup
 # docs/stdlib.md from the stdlib sources (a test checks that it is current)
 docs: setup
 	$(PY) -m mdlc.stdlib_reference docs/stdlib.md
+
+# the Modelica compliance suite (../shared/modelica-compliance) and the MSL
+# examples (../shared/msl): write docs/compliance.md and docs/msl.md, and add
+# what is newly right to the ratchets that `make test` checks
+compliance: setup
+	$(PY) tests/compliance/run.py --update
+
+msl: setup
+	$(PY) tests/msl/run.py --update
 
 clean:
 	rm -rf build $(OUT) .pytest_cache
