@@ -20,7 +20,7 @@ import sys
 import time
 from pathlib import Path
 
-from . import __version__, compare, fmu, plot
+from . import __version__
 from .ir.source import MdlcError
 
 EMIT = ("flat", "equations", "causal", "c")
@@ -59,6 +59,25 @@ def run() -> None:
     sys.stdout.flush()
     sys.stderr.flush()
     os._exit(code)
+
+
+# Subcommands whose modules import numpy or casadi (0.5-1 s): imported only when
+# they are the command run; otherwise their one-line help stands in for them.
+_TOOLS = {
+    "compare": "compare a result CSV with a reference CSV (csv-compare tube)",
+    "plot": "plot signals of result files into a PNG, SVG or PDF",
+    "fmu": "export the model as an FMU (FMI 2.0 or 3.0, model exchange and/or co-simulation)",
+}
+
+
+def _register_tools(sub, argv: list[str]) -> None:
+    import importlib
+    command = next((a for a in argv if not a.startswith("-")), None)
+    for name, help_text in _TOOLS.items():
+        if name == command:
+            importlib.import_module(f".{name}", __package__).register(sub)
+        else:
+            sub.add_parser(name, help=help_text)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -100,9 +119,7 @@ def main(argv: list[str] | None = None) -> int:
     _add_opt_arg(p)
     p.set_defaults(func=_simulate)
 
-    compare.register(sub)
-    plot.register(sub)
-    fmu.register(sub)
+    _register_tools(sub, argv if argv is not None else sys.argv[1:])
 
     args, extra = parser.parse_known_args(argv)
     if extra and args.command != "simulate":
