@@ -1073,6 +1073,9 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
             return self._array_builtin(node, ctx)
         cls = self._find_class(name, self._scope(node.func, ctx.lexical))
         if cls is not None and cls.ast.kind == "function":
+            builtin = _builtin_external(cls)
+            if builtin is not None:
+                return self._call(self._as_builtin_call(cls, builtin, node), ctx)
             return self._user_call(cls, node, ctx)
         if name in _NOT_SUPPORTED:
             self._unsupported_builtin(node)
@@ -1080,6 +1083,27 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         if enum is not None:  # E(i)
             return self._enum_conversion(enum, node, f(args[0]) if args else fx.ZERO)
         raise MdlcError(f"unknown function '{name}'", node.func.span)
+
+    def _as_builtin_call(self, cls: ClassNode, builtin: str, node: ast.Call) -> ast.Call:
+        """A call of a function declared `external "builtin" y = sin(u)` (the MSL's
+        Modelica.Math.sin) as the call of the builtin, arguments in its input order."""
+        inputs = [c.name for c, _ in self.expand(cls).components if c.causality == "input"]
+        args = list(node.args)
+        for arg_name, value in node.named_args:
+            if arg_name not in inputs:
+                raise MdlcError(f"function '{cls.qualified}' has no input '{arg_name}'",
+                                node.span)
+            k = inputs.index(arg_name)
+            args += [None] * (k + 1 - len(args))
+            if args[k] is not None:
+                raise MdlcError(f"input '{arg_name}' of '{cls.qualified}' is given twice",
+                                node.span)
+            args[k] = value
+        if None in args or len(args) != fx.FUNCTIONS[builtin]:
+            raise MdlcError(f"'{cls.qualified}' takes {fx.FUNCTIONS[builtin]} argument(s)",
+                            node.span)
+        func = ast.NameRef((ast.NamePart(builtin, ()),), node.func.span)
+        return ast.Call(func, tuple(args), (), node.span)
 
     def _event_call(self, node: ast.Call, ctx: Ctx) -> Value:
         """pre, edge, change, sample, initial, terminal, noEvent (MLS §3.7.3)."""
@@ -1540,6 +1564,16 @@ def _subscript_uses(node, name: str):
         for f in dataclasses.fields(node):
             if f.name != "span":
                 yield from _subscript_uses(getattr(node, f.name), name)
+
+
+def _builtin_external(cls: ClassNode) -> str | None:
+    """The builtin a function stands for when it is declared `external "builtin"`
+    (with the call `y = name(u)` or none: its own name), if mdlc has that builtin."""
+    ext = cls.ast.external
+    if ext is None or ext.language != "builtin":
+        return None
+    name = ext.function.dotted if ext.function is not None else cls.name
+    return name if name in fx.FUNCTIONS else None
 
 
 def _modified(parent_mod: Mod, decl: ast.Component) -> bool:

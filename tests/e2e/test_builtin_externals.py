@@ -1,0 +1,17 @@
+"""Functions declared `external "builtin" y = sin(u)` (how the MSL declares
+Modelica.Math.sin, asin, atan2, ...) are the builtins: called directly, with
+named arguments, and from another function."""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+MODEL = Path(__file__).parent / "models" / "BuiltinExternals.mdl"
+
+
+def test_builtin_externals_are_the_builtins(simulate):
+    res = simulate(MODEL, "--model", "BuiltinExternals")
+    for t, x, y, z in zip(res["time"], res["x"], res["y"], res["z"]):
+        assert abs(x - (1 - math.cos(t))) < 1e-5  # der(x) = sin(time)
+        assert abs(y - math.atan2(x, 1)) < 1e-12  # P.a2(u2 = 1, u1 = x)
+        assert abs(z - 2 * math.sin(x)) < 1e-12  # 2*s(x) inside a function
