@@ -15,3 +15,15 @@ def test_builtin_externals_are_the_builtins(simulate):
         assert abs(x - (1 - math.cos(t))) < 1e-5  # der(x) = sin(time)
         assert abs(y - math.atan2(x, 1)) < 1e-12  # P.a2(u2 = 1, u1 = x)
         assert abs(z - 2 * math.sin(x)) < 1e-12  # 2*s(x) inside a function
+
+
+def test_builtin_enumeration_types_and_types_extending_builtins(simulate, tmp_path):
+    """`parameter StateSelect ss = StateSelect.prefer` (the MSL's Inertia) and
+    `type Name extends String; end Name;`, `type Len extends Real(unit = "m")`."""
+    from conftest import mdlc
+    model = Path(__file__).parent / "models" / "TypeForms.mdl"
+    proc = mdlc("check", model, "--model", "TypeForms")
+    assert proc.returncode == 0 and "warning" not in proc.stderr, proc.stderr
+    res = simulate(model, "--model", "TypeForms")
+    for t, x in zip(res["time"], res["x"]):
+        assert abs(x - math.exp(-t)) < 1e-5

@@ -190,6 +190,14 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
                 raise MdlcError(f"'{defn.kind} extends {defn.name}' (MLS 7.3.4) is not supported",
                                 defn.span)
             for ext in defn.extends:
+                if ext.base.dotted in BUILTIN_TYPES and not defn.components and \
+                        len(defn.extends) == 1:
+                    # `type Length extends Real(unit = "m");` (the MSL's icon types):
+                    # the same as the short definition `type Length = Real(unit = "m")`
+                    exp.builtin = ext.base.dotted
+                    if ext.modification is not None:
+                        exp.short_mods.append((ext.modification, cls.parent or self.lib.root))
+                    continue
                 base = self.lib.lookup(ext.base.dotted, self._scope(ext.base, cls.parent),
                                        ext.base.span)
                 if base is cls:
@@ -403,8 +411,10 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
             if tname in BUILTIN_TYPES:
                 self.declared_types[key] = (None, None, tname)
             else:
-                cls = self.lib.lookup(tname, self._scope(decl.type_name, scope),
-                                      decl.type_name.span)
+                lexical = self._scope(decl.type_name, scope)
+                # a builtin enumeration (StateSelect) when the library has no such class
+                cls = self._find_class(tname, lexical) or \
+                    self.lib.lookup(tname, lexical, decl.type_name.span)
                 exp = self._expand_checked(cls, decl.type_name.span)
                 self.declared_types[key] = (cls, exp, exp.builtin)
         return self.declared_types[key]
