@@ -183,3 +183,12 @@ def test_parsed_prefixes_without_semantics_are_positioned_errors(decl, message):
 def test_an_inner_component_alone_is_an_ordinary_component():
     f = flat("model M\n  inner parameter Real g = 9.81;\n  Real y = 2 * g;\nend M;\n")
     assert f.variables["g"].value == 9.81
+
+
+def test_a_class_containing_itself_is_an_error_not_an_endless_instantiation():
+    with pytest.raises(MdlcError, match="a class cannot contain itself") as info:
+        flat("package P\n  model M\n    import A = P.M;\n    Real x;\n    A a;\n  end M;\n"
+             "end P;\n", "P.M")
+    assert info.value.diagnostics[0].span.line == 5
+    with pytest.raises(MdlcError, match="cannot contain itself"):
+        flat("model N\n  model Inner\n    N n;\n  end Inner;\n  Inner i;\nend N;\n", "N")

@@ -446,7 +446,15 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
                 elems.append(self._make(elem_path, rest, sub, decl, scope, cls, exp, builtin,
                                         prefixes, parent))
             return ArrayInst(path, elems)
-        inst = Inst(path, cls, mod, decl, scope, builtin=builtin, prefixes=prefixes)
+        inst = Inst(path, cls, mod, decl, scope, builtin=builtin, prefixes=prefixes,
+                    parent=parent)
+        if builtin is None:
+            p: Inst | None = parent
+            while p is not None:  # `model M  M m; end M;` would never end
+                if p.cls is cls:
+                    raise MdlcError(f"'{path}' is an instance of '{cls.qualified}', which "
+                                    f"contains it: a class cannot contain itself", decl.span)
+                p = p.parent
         if builtin is not None:
             attrs = _merge(mod, self._type_attributes(exp)) if exp is not None else mod
             for name, sub in attrs.sub.items():

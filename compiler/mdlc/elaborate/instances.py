@@ -115,6 +115,7 @@ class Inst:
     expanded: "Expanded | None" = None
     var: fx.Var | None = None  # a scalar variable's reference, made once on first use
     scope_ctx: "Ctx | None" = None  # the last Ctx(self, scope) made (see Elaborator._ctx)
+    parent: "Inst | None" = None  # the instance this one is a component of
 
 
 @dataclass(slots=True)
