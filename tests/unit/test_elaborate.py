@@ -168,8 +168,8 @@ def test_parsed_but_unsupported_constructs_are_positioned_errors(text, line, col
 
 
 @pytest.mark.parametrize("decl, message", [
-    ("outer Real g;", "outer components"),
-    ("inner outer Real g;", "outer components"),
+    ("outer Real g;", "has no inner declaration of 'g'"),
+    ("model A\n  outer Real g = 1;\nend A;\ninner Real g = 2;\nA a;", "cannot have modifiers"),
     ("connector C\n  Real p;\n  flow Real m;\n  stream Real h;\nend C;\nC c;", "stream variables"),
     ("expandable connector Bus\nend Bus;\nBus bus;", "expandable connectors"),
 ])
@@ -183,6 +183,26 @@ def test_parsed_prefixes_without_semantics_are_positioned_errors(decl, message):
 def test_an_inner_component_alone_is_an_ordinary_component():
     f = flat("model M\n  inner parameter Real g = 9.81;\n  Real y = 2 * g;\nend M;\n")
     assert f.variables["g"].value == 9.81
+
+
+def test_outer_elements_are_the_closest_enclosing_inner_ones():
+    # MLS 5.4: an outer element is the inner element of that name in the closest
+    # enclosing instance; variables and components are shared, equations made once
+    f = flat("model M\n"
+             "  connector Pin\n    Real v;\n    flow Real i;\n  end Pin;\n"
+             "  model World\n    parameter Real g = 9.81;\n    Real t = time;\n  end World;\n"
+             "  model Leaf\n    outer World world;\n    outer parameter Real k;\n"
+             "    Real y = world.g * k;\n  end Leaf;\n"
+             "  model Sub\n    inner parameter Real k = 3;\n    Leaf leaf;\n  end Sub;\n"
+             "  inner World world(g = 2);\n  inner parameter Real k = 5;\n"
+             "  Leaf top;\n  Sub sub;\nend M;\n")
+    names = set(f.variables)
+    assert {"world.g", "world.t", "k", "sub.k"} <= names
+    assert not any(n.startswith(("top.world", "sub.leaf.world", "top.k", "sub.leaf.k"))
+                   for n in names)
+    rhs = {fx.to_text(e.lhs): fx.to_text(e.rhs) for e in f.equations}
+    assert rhs["top.y"] == "world.g * k" and rhs["sub.leaf.y"] == "world.g * sub.k"
+    assert sum(1 for e in f.equations if fx.to_text(e.lhs) == "world.t") == 1
 
 
 def test_a_class_containing_itself_is_an_error_not_an_endless_instantiation():

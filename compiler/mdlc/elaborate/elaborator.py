@@ -284,7 +284,7 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         inst.children[name] = node
         if type(node) is Inst and node.builtin is not None and node.mod is _NO_MOD and \
                 decl.condition is None and decl.modification is None and not decl.replaceable \
-                and not _modified(inst.mod, decl):
+                and decl.inner_outer is None and not _modified(inst.mod, decl):
             self.plain_variables[id(decl)] = (scope, node.cls, node.builtin, node.prefixes,
                                               node.attrs)
         return node
@@ -294,9 +294,12 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         if decl.condition is not None:
             if not self._structural_bool(decl.condition, pctx):
                 return None
-        if decl.inner_outer is not None and "outer" in decl.inner_outer:
-            raise MdlcError("outer components (MLS 5.4) are not supported: declare the "
-                            "component here, or pass it down by modifiers", decl.span)
+        if decl.inner_outer == "outer":  # ('inner outer' is declared as an inner)
+            inner = self._inner_of(parent, decl)
+            if inner is _NOT_AN_INSTANCE:
+                raise MdlcError(f"outer '{path}' has no inner declaration of '{decl.name}' in "
+                                "an enclosing instance (MLS 5.4)", decl.span)
+            return inner  # the same instance: its variables keep the inner's names
         if decl.stream:
             raise MdlcError("stream variables (MLS chapter 15) are not supported", decl.span)
         outer = parent.mod.sub.get(decl.name, _NO_MOD)
@@ -321,6 +324,20 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         causality = decl.causality or (exp.short_prefixes[1] if exp else None)
         prefixes = (variability, causality, decl.flow)
         return self._make(path, dims, mod, decl, scope, cls, exp, builtin, prefixes, parent)
+
+    def _inner_of(self, parent: Inst, decl: ast.Component) -> Node | object:
+        """The instance an outer declaration stands for: the element of that name
+        declared inner in the closest enclosing instance (MLS 5.4)."""
+        p = parent.parent
+        while p is not None:
+            entry = p.expanded.by_name.get(decl.name) if p.expanded is not None else None
+            if entry is not None and entry[0].inner_outer in ("inner", "inner outer"):
+                if decl.modification is not None:
+                    raise MdlcError(f"outer '{decl.name}' cannot have modifiers: the inner "
+                                    "declaration gives its values", decl.modification.span)
+                return self.child(p, decl.name, decl.span)
+            p = p.parent
+        return _NOT_AN_INSTANCE
 
     def _declared_type(self, decl: ast.Component, scope: ClassNode
                        ) -> tuple[ClassNode | None, Expanded | None, str | None]:
@@ -1112,7 +1129,9 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
                                 "equations instead", alg.span)
             if exp.branches:
                 self._branches(node, exp, self.equations[start:])
-            kids = [node.children.get(c.name) for c, _ in exp.components]
+            kids = [node.children.get(c.name) for c, _ in exp.components
+                    if c.inner_outer != "outer" or _owned(node.children.get(c.name), node)]
+            # (an outer component's equations are its inner's, made there)
             stack.extend(reversed(_containers(kids)))
 
     def _equation(self, eq: ast.Equation, ctx: Ctx, origin: str,
@@ -1229,6 +1248,15 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
             raise MdlcError(f"experiment StopTime ({stop:g}) must be after StartTime "
                             f"({start:g})", ann.span if ann else None)
         return Experiment(start, stop, values.get("Interval"), values.get("Tolerance", 1e-6))
+
+
+def _owned(node, parent: Inst) -> bool:
+    """Is node (a component of parent's) parent's own, not an outer's inner instance?"""
+    while isinstance(node, ArrayInst):
+        if not node.elements:
+            return True
+        node = node.elements[0]
+    return not isinstance(node, Inst) or node.parent is parent
 
 
 _END = "\0end"  # the key of `end`'s value among the loop indices of a Ctx
