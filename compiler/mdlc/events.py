@@ -68,8 +68,8 @@ def _when_equations(whens: list[WhenClause]) -> tuple[list[WhenClause], list[fx.
     A branch is active in a pass of the event iteration when one element of its
     condition became true (is true now, was false in the previous pass: memory
     $when[k]) and no earlier branch of its clause is active. At the initialization
-    only elements that read initial() or a sample() can become true; any other
-    element's value there is its value before the first event.
+    only an element `initial()` can become true; any other element's value there
+    is its value before the first event.
 
     Each assigned variable gets the model equation
     `d = if active_1 then value_1 elseif ... else pre(d)`, so the when-equations
@@ -123,10 +123,10 @@ def _when_equations(whens: list[WhenClause]) -> tuple[list[WhenClause], list[fx.
 
 def _fires_at_initialization(element: fx.Expr) -> bool:
     """Only `initial()` itself (MLS 8.6: `when initial()`, `when {..., initial(),
-    ...}`; not foo(initial()) or `initial() and c`) and a sample() with an
-    instant at the start time can become true at the initialization."""
-    return element == fx.Var(INITIAL_MEMORY) or any(v.name.startswith("$sample[")
-                                                    for v in fx.variables(element))
+    ...}`; not foo(initial()) or `initial() and c`) can become true at the
+    initialization. (A sample() instant at the start time fires right after it,
+    at the same instant.)"""
+    return element == fx.Var(INITIAL_MEMORY)
 
 
 def _when_assigned(flat: FlatModel, whens: list[WhenClause]) -> list[str]:

@@ -133,11 +133,12 @@ def test_memory_names_for_pre_sample_initial():
     b0, b1 = info.whens[0].branches[0], info.whens[1].branches[0]
     assert b0.elements == (Var("$rel[0]"),) and b1.elements == (Var("$sample[0]"),)
     assert info.when_elements == [Var("$rel[0]"), Var("$sample[0]")]
-    # active: the element became true since the last pass; only a sample() or
-    # initial() element can become true at the initialization (MLS 8.6)
+    # active: the element became true since the last pass; only an element
+    # initial() can become true at the initialization (MLS 8.6)
     assert b0.condition == Logic("and", Logic("and", Var("$rel[0]"), Not(Var("$when[0]"))),
                                  Not(Var("$initial")))
-    assert b1.condition == Logic("and", Var("$sample[0]"), Not(Var("$when[1]")))
+    assert b1.condition == Logic("and", Logic("and", Var("$sample[0]"), Not(Var("$when[1]"))),
+                                 Not(Var("$initial")))
     # the reinit stays an action; the assignment became the model equation
     # n = if <active> then pre(n) + 1 else pre(n)
     assert [a.kind for a in b0.actions] == ["reinit"]
