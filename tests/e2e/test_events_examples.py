@@ -250,7 +250,8 @@ def test_simultaneous_events(tmp_path):
 
 AT_START = """model AtStart
   Blocks.Step step(height = 2, startTime = 0) "steps at the start time";
-  Integer fired(start = 0) "a sample at the start, with initial()";
+  Integer fired(start = 0) "a sample at the start, or initial()";
+  Integer both(start = 0) "initial() and a sample at the start, as a vector";
   Integer notFired(start = 0) "a condition true from the start never becomes true";
   Integer crossed(start = 0) "a state event leaving 0 at the start";
   Real x(start = 0, fixed = true);
@@ -258,6 +259,9 @@ equation
   der(x) = 1;
   when sample(0, 0.5) or initial() then
     fired = pre(fired) + 1;
+  end when;
+  when {initial(), sample(0, 0.5)} then
+    both = pre(both) + 1;
   end when;
   when time >= 0 then
     notFired = pre(notFired) + 1;
@@ -274,9 +278,14 @@ def test_event_at_start_time(tmp_path):
     res = simulate_text(tmp_path, AT_START)
     assert res.time[0] == 0
     assert np.all(res["step.y"] == 2)  # the step is already taken at t = 0
-    # initial() fires at the start (the sample at t = 0 with it), then the sample at 0.5
-    assert res["fired"][-1] == 2
-    assert res["fired"][np.nonzero(res.time < 0.5)[0][-1]] == 1
+    # MLS 8.6: only `when initial()` or `when {..., initial(), ...}` is active during
+    # the initialization. `sample(0, 0.5) or initial()` is not, and it is true there
+    # (initial()), so it does not become true at the start: only the sample at 0.5
+    before = np.nonzero(res.time < 0.5)[0][-1]
+    assert res["fired"][before] == 0 and res["fired"][-1] == 1
+    # the vector form: initial() during the initialization, then the sample at the
+    # start time becomes true right after it, then the one at 0.5
+    assert res["both"][0] == 2 and res["both"][before] == 2 and res["both"][-1] == 3
     # MLS 8.6: a when-condition already true at the start does not fire
     assert np.all(res["notFired"] == 0)
     # x > 0 becomes true right after the start: it fires once
