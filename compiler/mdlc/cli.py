@@ -236,7 +236,11 @@ def _simulator_killed(signum: int, output: str | None) -> int:
         name = f"signal {signum}"
     msg = f"mdlc: error: the simulator was killed by {name}"
     if output is not None and os.path.isfile(output):
-        rows, cut = _whole_rows(Path(output))
+        try:
+            rows, cut = _whole_rows(Path(output))
+        except OSError as err:
+            print(f"{msg}; {output} cannot be read: {err.strerror}", file=sys.stderr)
+            return 2
         msg += (f"; {output} holds the header and {rows} whole row{'s' if rows != 1 else ''}"
                 + (" (a partial last row was removed)" if cut else ""))
     print(msg, file=sys.stderr)

@@ -291,8 +291,7 @@ static double initial_step(mdlc_solver *s, bdf_work *w)
     double h = fmin(100.0 * h0, h1);
     /* a tiny tolerance makes the weights huge and d2 overflow (h1 = 0): start
      * at the smallest step, which then fails with a readable message, not NaN */
-    double hmin = mdlc_solver_hmin(s->t);
-    return h >= hmin && isfinite(h) ? h : hmin;
+    return h > 0 && isfinite(h) ? h : mdlc_solver_hmin(s->t);
 }
 
 static void bdf_free(mdlc_solver *s)

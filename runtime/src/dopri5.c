@@ -68,6 +68,8 @@ static double initial_step(mdlc_solver *s, dp_work *w)
     double *f0 = w->k[0], *f1 = w->k[1];
     double d0 = wnorm(n, s->x, s->x, s->tol), d1 = wnorm(n, f0, s->x, s->tol);
     double h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
+    if (!(h0 > 0) || !isfinite(h0)) /* norms that overflowed (a tiny tolerance) */
+        h0 = 1e-6;
     for (int i = 0; i < n; i++)
         w->xt[i] = s->x[i] + h0 * f0[i];
     if (mdlc_solver_eval(s, s->t + h0, w->xt, f1) != MDLC_OK)
@@ -76,7 +78,9 @@ static double initial_step(mdlc_solver *s, dp_work *w)
         f1[i] -= f0[i];
     double d2 = wnorm(n, f1, s->x, s->tol) / h0, d = fmax(d1, d2);
     double h1 = d <= 1e-15 ? fmax(1e-6, h0 * 1e-3) : pow(0.01 / d, 0.2);
-    return fmin(100.0 * h0, h1);
+    double h = fmin(100.0 * h0, h1);
+    /* never 0 or NaN: the smallest step then fails with a readable message */
+    return h > 0 && isfinite(h) ? h : mdlc_solver_hmin(s->t);
 }
 
 static int dp_init(mdlc_solver *s)
