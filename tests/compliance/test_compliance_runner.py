@@ -185,3 +185,8 @@ def test_the_scanner_finds_classes(tmp_path, text, expected):
     f.write_text(text)
     found = [c.qualified for top in sr.scan_classes(f) for c in top.walk()]
     assert found == expected
+
+
+def test_an_absent_suite_is_skipped_with_a_message(tmp_path, capsys):
+    assert run.main(["--suite", str(tmp_path / "nowhere")]) == 0
+    assert "the suite is not at" in capsys.readouterr().out

@@ -102,3 +102,8 @@ def test_the_ratchet_only_grows(tmp_path):
                     "M.A no longer simulates: RUNTIME_FAIL: sim: error: at t = 0.5: singular"]
     assert run.update_passing([run.classify(ex, failed)], passing) == 0
     assert len(run.read_passing(passing)) == 2
+
+
+def test_an_absent_library_is_skipped_with_a_message(tmp_path, capsys):
+    assert run.main(["--msl", str(tmp_path / "nowhere")]) == 0
+    assert "the library is not at" in capsys.readouterr().out
