@@ -16,7 +16,7 @@ import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from . import __version__, codegen
+from . import __version__
 from .build import cache_dir
 from .elaborate import elaborate
 from .functions import attach_functions, functions as inline_functions
@@ -29,7 +29,7 @@ from .ir.equations import Equations
 from .ir.flat import FlatModel
 from .ir.source import MdlcError
 from .ir.sysgraph import SystemGraph
-from .library import Library, read_source, stdlib_dir
+from .library import Library, package_place, read_source, stdlib_dir
 from .normaltree import normal_tree
 from .units import check_units
 from .structure.causalize import causalize
@@ -82,6 +82,7 @@ def load(path: str | None, include: list[str] | None = None, model: str | None =
                 raise MdlcError(f"library folder '{directory}' does not exist")
         for directory in [stdlib_dir(), *(Path(p) for p in include or []), *modelicapath()]:
             library.add_root(directory)
+        named = path
         if path is not None and model is None and _is_class_name(path) and not Path(path).exists():
             path, model = None, path  # `mdlc check Modelica.Blocks.Examples.PID_Controller`
         if path is None:
@@ -89,8 +90,9 @@ def load(path: str | None, include: list[str] | None = None, model: str | None =
                 raise MdlcError("no model given: name a model file or a class (--model)")
             main = None
             if library.find(model, library.root) is None:
+                no_file = (f"there is no file '{named}' either",) if named else ()
                 raise MdlcError(f"class '{model}' was not found", None,
-                                notes=(*library._suggest(model), _roots_note(library)))
+                                notes=(*library.suggest(model), _roots_note(library), *no_file))
         else:
             main = _add_file(library, Path(path))
             _check_uses(library, main)
@@ -131,10 +133,16 @@ def _check_uses(library: Library, sd: ast.StoredDefinition) -> None:
 
 
 def _add_file(library: Library, path: Path) -> ast.StoredDefinition:
-    """The model file: parsed, never cached (it is the file being edited)."""
+    """The model file: parsed, never cached (it is the file being edited). A
+    .mo file that lies in a library's package folders, as its `within` says,
+    brings that library along when no root has it (`mdlc check Lib/Sub/M.mo`)."""
     text = read_source(path)
     library.files[str(path)] = text.splitlines()
     sd = parse(text, str(path))
+    place = package_place(path) if path.suffix == ".mo" else None
+    if place is not None and place[1] and place[1] == tuple(sd.within or ()) \
+            and library.root.child(place[1][0]) is None:
+        library.add_root(place[0])
     library.add(sd)
     return sd
 
@@ -145,7 +153,7 @@ def _parse_library_file(path: Path) -> tuple[str, ast.StoredDefinition]:
 
 
 # ------------------------------------------------------------ the parse cache
-# Library files (the stdlib, -I folders) rarely change, and parsing all of them
+# Library files (the stdlib, -I and MODELICAPATH folders) rarely change, and parsing them
 # took most of a small model's build. Their syntax trees are pickled in
 # $MDLC_CACHE/ast, one file per library path (so the cache does not grow when
 # a file is edited), checked against the text's hash; the cache folder's name
@@ -292,5 +300,6 @@ def _compile(c: Compilation, until: str) -> Compilation:
         return c
     # 5. C sources
     with timed("codegen"):
+        from . import codegen  # here: `check` stops before and need not import casadi
         c.sources = codegen.generate(c.causal)
     return c

@@ -96,6 +96,7 @@ class Library:
     def __init__(self, parse_file: FileParser | None = None) -> None:
         self.root = ClassNode("", "", None)
         self.roots: list[Path] = []  # the library folders, in search order
+        self._resolved_roots: set[Path] = set()
         self.files: dict[str, list[str]] = {}  # path -> lines, for caret diagnostics
         self._parse_file = parse_file or _parse_plain
         self._found: dict[tuple[int, str], ClassNode | None] = {}  # lookup cache
@@ -106,18 +107,23 @@ class Library:
         """A library folder: its .mdl files are parsed now; its `X.mo` files and
         `X/package.mo` folders become top-level classes read when needed. A
         class an earlier root already has is not replaced (the first root wins)."""
+        if folder.resolve() in self._resolved_roots:  # e.g. both -I and MODELICAPATH
+            return
+        if (folder / "package.mo").is_file():
+            raise MdlcError(f"library folder '{folder}' is itself a package (it has package.mo): "
+                            f"give the folder that holds it, '{folder.resolve().parent}'")
         self.roots.append(folder)
+        self._resolved_roots.add(folder.resolve())
         for path in _mdl_files_outside_packages(folder):
             self._add_parsed(path)
         for name, file, sub in _entries(folder, top_level=True):
             if name not in self.root._children:
                 self.root._children[name] = self._stub(self.root, name, file, sub)
 
-    def _add_parsed(self, path: Path) -> ast.StoredDefinition:
+    def _add_parsed(self, path: Path) -> None:
         text, sd = self._parse_file(path)
         self.files[sd.path] = text.splitlines()
         self.add(sd)
-        return sd
 
     def add(self, sd: ast.StoredDefinition, text: str | None = None) -> None:
         """Add a parsed file's classes to the package its `within` names. A class
@@ -131,7 +137,8 @@ class Library:
         for part in sd.within or ():
             node = parent.child(part)
             if node is None:
-                node = parent._children[part] = ClassNode(part, _join(parent.qualified, part), parent)
+                node = ClassNode(part, _join(parent.qualified, part), parent)
+                parent._children[part] = node
             parent = node
         for cd in sd.classes:
             if parent.folder is not None:
@@ -176,9 +183,6 @@ class Library:
         """Create the not-yet-read classes of a package folder from its entries."""
         folder, node.folder = node.folder, None
         for name, file, sub in _entries(folder, top_level=False):
-            if name in node._children:  # X.mo next to X/
-                raise MdlcError(f"class '{_join(node.qualified, name)}' is stored twice: "
-                                f"'{node._children[name].file}' and '{file}'")
             node._children[name] = self._stub(node, name, file, sub)
 
     def _read(self, node: ClassNode) -> None:
@@ -203,21 +207,13 @@ class Library:
 
     def _within_of_location(self, path: Path) -> tuple[str, ...] | None:
         """The `within` a file must have where it lies: inside package folders
-        (each with package.mo) up to a library root; None elsewhere."""
-        try:
-            folder = path.resolve().parent
-        except OSError:
+        up to a library root. None where the place says nothing: outside the
+        roots, or a .mdl file outside a package.mdl folder (mdlc's layout lets
+        `within` place it)."""
+        place = package_place(path) if self._resolved_roots else None
+        if place is None or place[0] not in self._resolved_roots:
             return None
-        names: list[str] = []
-        if path.name == "package.mo":  # it defines its folder, which lies in the parent
-            folder = folder.parent
-        roots = {r.resolve() for r in self.roots}
-        while folder not in roots:
-            if not (folder / "package.mo").is_file() or folder.parent == folder:
-                return None
-            names.append(_class_name(folder.name) or "")
-            folder = folder.parent
-        return tuple(reversed(names))
+        return place[1]
 
     def _within_error(self, sd: ast.StoredDefinition, expected: tuple[str, ...]) -> MdlcError:
         said = f"within {'.'.join(sd.within)};" if sd.within else "no 'within'"
@@ -231,7 +227,7 @@ class Library:
         """Resolve a dotted class name as written inside `scope`."""
         node = self.find(name, scope)
         if node is None:
-            raise MdlcError(f"unknown class '{name}'", span, notes=self._suggest(name))
+            raise MdlcError(f"unknown class '{name}'", span, notes=self.suggest(name))
         return node
 
     def find(self, name: str, scope: ClassNode) -> ClassNode | None:
@@ -274,18 +270,25 @@ class Library:
         local = imp.alias or imp.path[-1]
         return target if local == ident else None
 
-    def _suggest(self, name: str) -> tuple[str, ...]:
-        """Close names among the classes known so far (reads no file)."""
-        last = name.split(".")[-1]
-        candidates: dict[str, str] = {}
+    def suggest(self, name: str) -> tuple[str, ...]:
+        """Close names among the classes known so far (reads no file); of
+        several classes with a close name, the one nearest the name's package."""
+        *package, last = name.split(".")
+        known: dict[str, list[str]] = {}  # simple name -> qualified names
         stack = [self.root]
         while stack:
             node = stack.pop()
             for child in node._children.values():
-                candidates.setdefault(child.name, child.qualified)
+                known.setdefault(child.name, []).append(child.qualified)
                 stack.append(child)
-        close = difflib.get_close_matches(last, list(candidates), n=3, cutoff=0.7)
-        return tuple(f"did you mean '{candidates[c]}'?" for c in close)
+
+        def nearness(qualified: str) -> tuple[int, int]:  # packages in common, then depth
+            parts, n = qualified.split(".")[:-1], 0
+            while n < min(len(parts), len(package)) and parts[n] == package[n]:
+                n += 1
+            return n, -len(parts)
+        close = difflib.get_close_matches(last, list(known), n=3, cutoff=0.7)
+        return tuple(f"did you mean '{max(known[c], key=nearness)}'?" for c in close)
 
     def all_classes(self) -> list[ClassNode]:
         """Every class of every root (reads every library file)."""
@@ -358,6 +361,29 @@ def _mdl_files_outside_packages(folder: Path) -> list[Path]:
         dirs[:] = sorted(d for d in dirs if not os.path.isfile(os.path.join(here, d, "package.mo")))
         out += [Path(here) / f for f in sorted(files) if f.endswith(".mdl")]
     return out
+
+
+def package_place(path: Path) -> tuple[Path, tuple[str, ...]] | None:
+    """Where a file lies in a tree of package folders (each with package.mo,
+    or package.mdl for .mdl files): the folder that holds the tree's top
+    package, and the packages from the top down to the file's. None for a .mdl
+    file outside a package.mdl folder."""
+    marker = {".mo": "package.mo", ".mdl": "package.mdl"}.get(path.suffix)
+    if marker is None:
+        return None
+    try:
+        folder = path.resolve().parent
+    except OSError:
+        return None
+    if path.name == marker:  # it defines its folder, which lies in the parent
+        folder = folder.parent
+    elif marker == "package.mdl" and not (folder / marker).is_file():
+        return None
+    names: list[str] = []
+    while (folder / marker).is_file() and folder.parent != folder:
+        names.append(_class_name(folder.name) or "")
+        folder = folder.parent
+    return folder, tuple(reversed(names))
 
 
 def _within_span(sd: ast.StoredDefinition, lines: list[str]) -> Span:
