@@ -27,3 +27,13 @@ def test_builtin_enumeration_types_and_types_extending_builtins(simulate, tmp_pa
     res = simulate(model, "--model", "TypeForms")
     for t, x in zip(res["time"], res["x"]):
         assert abs(x - math.exp(-t)) < 1e-5
+
+
+def test_initial_algorithm_sets_the_initial_values(simulate):
+    """x := a; x := x + 1 (so x(0) = 3, x = 3 exp(-t)); count := integer((time + 1)/period)
+    = 3 and T_start := count*period = 0.9 at the start, then the when-clause at 0.7."""
+    res = simulate(Path(__file__).parent / "models" / "InitialAlgorithm.mdl")
+    rows = list(zip(res["time"], res["x"], res["count"], res["T_start"]))
+    for t, x, count, t_start in rows:
+        assert abs(x - 3 * math.exp(-t)) < 1e-5
+    assert rows[0][2:] == (3, 0.9) and rows[-1][2:] == (4, 0.7)

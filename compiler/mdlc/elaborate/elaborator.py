@@ -1396,9 +1396,15 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
                                "initial")
             for alg, scope in exp.algorithms:
                 self._algorithm(alg, self._ctx(node, scope), node.path, self.equations, kind)
-            for alg, _ in exp.initial_algorithms:
-                raise MdlcError("initial algorithm sections are not supported; write initial "
-                                "equations instead", alg.span)
+            for alg, scope in exp.initial_algorithms:
+                # symbolic execution as for an algorithm: one initial equation per
+                # variable it assigns (MLS 11.1: it runs once, at the initialization)
+                n_when = len(self.when_clauses)
+                self._algorithm(alg, self._ctx(node, scope), node.path,
+                                self.initial_equations, "initial")
+                if len(self.when_clauses) != n_when:
+                    raise MdlcError("an initial algorithm cannot contain a when-statement",
+                                    alg.span)
             if exp.branches:
                 self._branches(node, exp, self.equations[start:])
             elif node.path:
