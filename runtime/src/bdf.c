@@ -65,8 +65,10 @@
  * that would pass tout is cut to end on it (two equal steps when one step
  * and a sliver would remain), and after landing h goes back to the size
  * the error control had chosen; these forced changes of h do not restart the
- * count of equal steps (see rescale_forced). The first step is Euler-sized
- * from a second-derivative estimate (as in dopri5's start).
+ * count of equal steps (see rescale_forced). The first step (order 1) is
+ * chosen by the first advance, which knows tout (initial_step: bounded by
+ * the way to tout, not by absolute sizes). Time is kept as t0 + tn with tn
+ * from 0, so a restart at a large t loses no step size to the rounding of t.
  *
  * Speed. Per step the solver touches D once (accept_differences also makes
  * the next weights, predictor and order-selection norms, and rescale the
@@ -109,7 +111,10 @@ typedef struct {
     double *ypred, *psi, *d, *del, *f, *ewt, *scale, *tmp;
     double *mem;
     mdlc_jac jac;
-    double tn, h;
+    /* the time of the last accepted point as t0 + tn: steps are summed in tn,
+     * which starts at 0, so no step is lost to the rounding of a large t0 (a
+     * restart at t = 2e10 resolves a transient of microseconds) */
+    double t0, tn, h;
     int k, n_equal;
     double c_lu;   /* c of the current factors; 0: none */
     int jac_valid; /* J has been evaluated */
@@ -239,10 +244,10 @@ static void rescale_forced(bdf_work *w, double r)
     w->hi_wait = 1;
 }
 
-/* y(tn + s*h) from the differences */
-static void interpolate(const bdf_work *w, double t, double *y)
+/* y(t0 + tau) = y(t0 + tn + s*h) from the differences */
+static void interpolate(const bdf_work *w, double tau, double *y)
 {
-    double s = (t - w->tn) / w->h, coef[MAXORD + 1];
+    double s = (tau - w->tn) / w->h, coef[MAXORD + 1];
     coef[0] = 1.0;
     for (int j = 1; j <= w->k; j++)
         coef[j] = coef[j - 1] * (s + (j - 1)) / j;
@@ -272,22 +277,31 @@ static double norm_diff(const bdf_work *w, int j, const double *add)
     return w->n > 0 ? sqrt(sum / w->n) : 0.0;
 }
 
-static double initial_step(mdlc_solver *s, bdf_work *w)
+/* The first step (order 1) from (t0, D_0), f0 in w->f, toward tau_out (time
+ * since t0): Euler-sized from a second-derivative estimate (Hairer, Norsett &
+ * Wanner I, II.4), at most a tenth of the way to tout, and at least 100 ulps
+ * of the time since t0 (not of t: see t0 in bdf_work). Where x and f are too
+ * small for an estimate, a millionth of the way. */
+static double initial_step(mdlc_solver *s, bdf_work *w, double tau_out)
 {
     int n = w->n;
     double *f0 = w->f, *f1 = w->tmp, *y1 = w->del;
-    double d0 = mdlc_wrms(n, s->x, w->ewt), d1 = mdlc_wrms(n, f0, w->ewt);
-    double h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
+    double hub = 0.1 * tau_out, hlb = fmin(100.0 * DBL_EPSILON * tau_out, hub);
+    double d0 = mdlc_wrms(n, w->D, w->ewt), d1 = mdlc_wrms(n, f0, w->ewt);
+    double h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 * tau_out : 0.01 * d0 / d1;
+    h0 = fmin(hub, fmax(hlb, h0));
     for (int i = 0; i < n; i++)
-        y1[i] = s->x[i] + h0 * f0[i];
-    if (mdlc_solver_eval(s, s->t + h0, y1, f1) != MDLC_OK)
-        return h0 * 1e-3;
+        y1[i] = w->D[i] + h0 * f0[i];
+    if (mdlc_solver_eval(s, w->t0 + h0, y1, f1) != MDLC_OK)
+        return fmax(hlb, h0 * 1e-3);
     for (int i = 0; i < n; i++)
         f1[i] -= f0[i];
     double d2 = mdlc_wrms(n, f1, w->ewt) / h0;
-    double h1 = d2 <= 1e-15 ? fmax(1e-6, h0 * 1e-3) : sqrt(0.5 / d2);
-    return fmin(100.0 * h0, h1);
+    double h1 = d2 <= 1e-15 ? h0 * 1e-3 : sqrt(0.5 / d2);
+    return fmin(hub, fmax(hlb, fmin(100.0 * h0, h1)));
 }
+
+static void start_differences(bdf_work *w);
 
 static void bdf_free(mdlc_solver *s)
 {
@@ -341,16 +355,24 @@ static int bdf_init(mdlc_solver *s)
     if (mdlc_solver_eval(s, s->t, s->x, w->f) != MDLC_OK)
         return mdlc_solver_fail(s->t, "model evaluation failed");
     set_weights(w, s->x, s->tol);
-    w->tn = s->t;
+    w->t0 = s->t;
+    w->tn = 0.0;
     w->k = 1;
-    w->h = s->h > 0 ? s->h : initial_step(s, w);
     w->crate = 1.0;
     w->nls_tol = NLS_COEF;
-    for (int i = 0; i < n; i++) {
+    for (int i = 0; i < n; i++)
         w->D[i] = s->x[i];
-        w->D[np + i] = w->h * w->f[i];
-    }
+    w->h = s->h > 0 ? s->h : 0.0; /* 0: chosen by the first advance, which knows tout */
+    if (w->h > 0)
+        start_differences(w);
     return MDLC_OK;
+}
+
+/* D_1 = h f(t0, x0) for the first step (order 1); w->f holds f there */
+static void start_differences(bdf_work *w)
+{
+    for (int i = 0; i < w->n; i++)
+        w->D[w->np + (size_t)i] = w->h * w->f[i];
 }
 
 /* predictor p = sum_{j<=k} D_j, psi = sum_{j<=k} g_j D_j / g_k */
@@ -422,7 +444,7 @@ static void accept_differences(bdf_work *w, double tol, double *y, double *sum_k
 static int newton(mdlc_solver *s, bdf_work *w)
 {
     int n = w->n, k = w->k;
-    double t1 = w->tn + w->h, c = w->h / GAMMA[k];
+    double t1 = w->t0 + (w->tn + w->h), c = w->h / GAMMA[k];
     if (!w->pred_valid) /* (only the first step: accept_differences and rescale make it) */
         predict(w);
     w->dnorm = -1.0;
@@ -558,6 +580,13 @@ static int bdf_advance(mdlc_solver *s, double tout)
     bdf_work *w = s->work;
     int n = w->n, fails = 0, conv_fails = 0;
     long steps = 0;
+    double t_out = tout;
+    tout -= w->t0; /* from here on: in the time since t0, as w->tn */
+    if (w->h == 0.0 && w->tn < tout) { /* the first step (w->f is f(t0, x0) from init) */
+        w->h = initial_step(s, w, tout);
+        start_differences(w);
+        w->pred_valid = 0;
+    }
     while (w->tn < tout) {
         double hmin = mdlc_solver_hmin(w->tn);
         int landing = 0, exact = s->exact_tout || s->one_step;
@@ -577,8 +606,8 @@ static int bdf_advance(mdlc_solver *s, double tout)
         }
         if (++steps > s->max_steps) {
             current_state(w, s->x);
-            s->t = w->tn;
-            return mdlc_solver_fail(w->tn, "bdf: more than %ld steps in one output interval",
+            s->t = w->t0 + w->tn;
+            return mdlc_solver_fail(w->t0 + w->tn, "bdf: more than %ld steps in one output interval",
                                     s->max_steps);
         }
         w->jac_fresh = 0;
@@ -601,15 +630,15 @@ static int bdf_advance(mdlc_solver *s, double tout)
         }
         if (st == MDLC_ERROR) {
             current_state(w, s->x);
-            s->t = w->tn;
-            return mdlc_solver_fail(w->tn, "model evaluation failed in the step starting");
+            s->t = w->t0 + w->tn;
+            return mdlc_solver_fail(w->t0 + w->tn, "model evaluation failed in the step starting");
         }
         if (st == MDLC_DISCARD) {
             s->n_newton_fails++;
             if (++conv_fails > 20 || w->h * 0.25 < hmin) {
                 current_state(w, s->x);
-                s->t = w->tn;
-                return mdlc_solver_fail(w->tn, "bdf: step size too small (h=%g) after repeated "
+                s->t = w->t0 + w->tn;
+                return mdlc_solver_fail(w->t0 + w->tn, "bdf: step size too small (h=%g) after repeated "
                                         "Newton failures", w->h * 0.25);
             }
             w->h_wanted = 0.0; /* the error control wants a smaller step */
@@ -637,8 +666,8 @@ static int bdf_advance(mdlc_solver *s, double tout)
             w->raised = 0;
             if (w->h * r < hmin) {
                 current_state(w, s->x);
-                s->t = w->tn;
-                return mdlc_solver_fail(w->tn, "bdf: step size too small (h=%g)", w->h * r);
+                s->t = w->t0 + w->tn;
+                return mdlc_solver_fail(w->t0 + w->tn, "bdf: step size too small (h=%g)", w->h * r);
             }
             w->h_wanted = 0.0;
             rescale(w, r);
@@ -669,7 +698,7 @@ static int bdf_advance(mdlc_solver *s, double tout)
         }
         fails = 0;
         if (s->one_step) { /* return after each accepted step, never past tout (x is set) */
-            s->t = w->tn;
+            s->t = landing ? t_out : w->t0 + w->tn;
             s->h = w->h;
             return MDLC_OK;
         }
@@ -678,7 +707,7 @@ static int bdf_advance(mdlc_solver *s, double tout)
         current_state(w, s->x);
     else
         interpolate(w, tout, s->x);
-    s->t = tout;
+    s->t = t_out;
     s->h = w->h;
     return MDLC_OK;
 }

@@ -15,6 +15,7 @@
  * (mdlc_solver_advance_flushed).
  * Return codes: see mdlc_solver.h.
  */
+#include <float.h>
 #include <math.h>
 #include <stdlib.h>
 #include <string.h>
@@ -67,7 +68,9 @@ static double initial_step(mdlc_solver *s, dp_work *w)
     int n = s->model->n_states;
     double *f0 = w->k[0], *f1 = w->k[1];
     double d0 = wnorm(n, s->x, s->x, s->tol), d1 = wnorm(n, f0, s->x, s->tol);
-    double h0 = (d0 < 1e-5 || d1 < 1e-5) ? 1e-6 : 0.01 * d0 / d1;
+    /* no step below 100 ulps of t (at t = 2e10 a step of 1e-6 would not move t) */
+    double hlb = fmax(100.0 * DBL_EPSILON * fabs(s->t), mdlc_solver_hmin(s->t));
+    double h0 = (d0 < 1e-5 || d1 < 1e-5) ? fmax(1e-6, hlb) : fmax(0.01 * d0 / d1, hlb);
     for (int i = 0; i < n; i++)
         w->xt[i] = s->x[i] + h0 * f0[i];
     if (mdlc_solver_eval(s, s->t + h0, w->xt, f1) != MDLC_OK)
@@ -76,7 +79,7 @@ static double initial_step(mdlc_solver *s, dp_work *w)
         f1[i] -= f0[i];
     double d2 = wnorm(n, f1, s->x, s->tol) / h0, d = fmax(d1, d2);
     double h1 = d <= 1e-15 ? fmax(1e-6, h0 * 1e-3) : pow(0.01 / d, 0.2);
-    return fmin(100.0 * h0, h1);
+    return fmax(hlb, fmin(100.0 * h0, h1));
 }
 
 static int dp_init(mdlc_solver *s)
@@ -371,7 +374,9 @@ static int dp_advance(mdlc_solver *s, double tout)
     long steps = 0;
     s->f_end = NULL;
     while (s->t < tout) {
-        double h = s->h;
+        /* the step t moves by (t + h rounds: far from t = 0 the state would
+         * otherwise advance by more or less than the time) */
+        double h = (s->t + s->h) - s->t;
         int clipped = 0;
         if (h >= 0.999 * (tout - s->t)) {
             h = tout - s->t;

@@ -64,7 +64,9 @@ static int rk4_advance(mdlc_solver *s, double tout)
         double h = tout - s->t;
         int last = 1;
         if (h > s->h * (1.0 + 1e-9)) {
-            h = s->h;
+            /* the step t moves by (t + h rounds: far from t = 0 the state
+             * would otherwise advance by more or less than the time) */
+            h = (s->t + s->h) - s->t;
             last = 0;
         }
         int st = mdlc_solver_eval(s, s->t, s->x, k1);

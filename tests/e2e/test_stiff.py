@@ -236,3 +236,44 @@ def test_auto_starts_with_bdf_when_stiff_over_the_whole_run(tmp_path, stop, from
         assert 0 < extra <= 12  # the power iteration of the check
     else:
         assert _switch_time(st["solver"]) is not None, st["solver"]
+
+
+# ------------------------------------------------------------ restarts far from t = 0
+
+@pytest.mark.parametrize("solver", ["bdf", "auto"])
+def test_robertson_started_at_2e10_matches_radau(simulate, solver):
+    """The same initial value problem started at t = 2e10 (where t's ulp is 4e-6 and the
+    first reactions take microseconds) gives Radau's solution of the one started at 0."""
+    start = 2e10
+    ref = robertson_reference([4e5, 4e6])
+    res = simulate(ROBERTSON, "--solver", solver, "--start-time", repr(start),
+                   "--stop-time", repr(start + 4e6))
+    assert res.time[0] == start and res.time[-1] == start + 4e6
+    for j, name in enumerate(["y1", "y2", "y3"]):
+        got = [res[name][1], res[name][-1]]
+        rel = np.abs(np.array(got) / ref[j] - 1)
+        assert np.all(rel < 1e-4), (name, rel)
+
+
+OSCILLATOR = """model Oscillator
+  Real x(start = 0, fixed = true);
+  Real y(start = 1, fixed = true);
+equation
+  der(x) = 10*y;
+  der(y) = -10*x;
+end Oscillator;
+"""
+
+
+@pytest.mark.parametrize("solver", ["dopri5", "bdf", "auto", "rk4"])
+def test_solvers_far_from_t0_advance_state_and_time_alike(simulate, tmp_path, solver):
+    """At t = 1e12 (ulp 1.2e-4) a step of 0.01 cannot be added to t exactly: each solver must
+    advance the state by the step t really moves (x = sin(10 (t - t0)))."""
+    model = tmp_path / "Oscillator.mdl"
+    model.write_text(OSCILLATOR)
+    start = 1e12
+    res = simulate(model, "--solver", solver, "--start-time", repr(start), "--stop-time",
+                   repr(start + 10), "--interval", "0.01", "--tolerance", "1e-8")
+    x = np.array(res["x"])
+    exact = np.sin(10 * (np.array(res.time) - start))
+    assert np.max(np.abs(x - exact)) < 1e-4, solver
