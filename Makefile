@@ -35,6 +35,7 @@ test-runtime:
 bench: setup
 	$(PY) bench/run.py
 	$(PY) tests/bench/bench_stiff.py
+	$(PY) tests/bench/bench_accuracy.py
 
 bench-quick: setup
 	$(PY) bench/run.py --quick --out $(OUT)/benchmarks-quick.md

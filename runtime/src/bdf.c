@@ -94,6 +94,12 @@
 #define LU_MAX_AGE 20
 #define JAC_MAX_AGE 50
 #define DGMAX 0.3
+/* The local error test runs at this fraction of the tolerance (but not
+ * below LOCAL_TOL_FLOOR, where rounding in the differences would dominate),
+ * so that the global error, the sum of the local errors that slow modes carry
+ * along, stays within a few tol of each signal's range: docs/accuracy.md */
+#define LOCAL_TOL_FRACTION 0.002
+#define LOCAL_TOL_FLOOR 1e-13
 /* error biases of the step factors (the estimate for order k+1 is the least
  * reliable: it rests on the last two corrections only) */
 #define BIAS_K 1.2
@@ -115,6 +121,7 @@ typedef struct {
      * which starts at 0, so no step is lost to the rounding of a large t0 (a
      * restart at t = 2e10 resolves a transient of microseconds) */
     double t0, tn, h;
+    double tol; /* of the local error test (see LOCAL_TOL_FRACTION) */
     int k, n_equal;
     double c_lu;   /* c of the current factors; 0: none */
     int jac_valid; /* J has been evaluated */
@@ -354,7 +361,8 @@ static int bdf_init(mdlc_solver *s)
     }
     if (mdlc_solver_eval(s, s->t, s->x, w->f) != MDLC_OK)
         return mdlc_solver_fail(s->t, "model evaluation failed");
-    set_weights(w, s->x, s->tol);
+    w->tol = fmax(s->tol * LOCAL_TOL_FRACTION, fmin(s->tol, LOCAL_TOL_FLOOR));
+    set_weights(w, s->x, w->tol);
     w->t0 = s->t;
     w->tn = 0.0;
     w->k = 1;
@@ -675,7 +683,7 @@ static int bdf_advance(mdlc_solver *s, double tout)
         }
         /* accept: update the differences */
         double sum_k, sum_k2;
-        accept_differences(w, s->tol, s->one_step ? s->x : NULL, &sum_k, &sum_k2);
+        accept_differences(w, w->tol, s->one_step ? s->x : NULL, &sum_k, &sum_k2);
         w->tn = landing ? tout : w->tn + w->h;
         w->n_equal++;
         w->jac_age++;

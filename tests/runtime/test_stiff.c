@@ -235,7 +235,8 @@ static void test_heat(void)
                "%ld LU\n", models[k]->name, e6, st.steps, st.rejected, st.fevals, st.jevals,
                st.newton, st.lu);
         CHECK(e6 < 2e-5);
-        CHECK(st.steps < 200);
+        /* (the local error test runs at tol/500: bdf.c, LOCAL_TOL_FRACTION) */
+        CHECK(st.steps < 300);
         CHECK(st.jevals >= 1 && st.jevals < st.steps);
         CHECK(st.lu >= 1 && st.lu < st.steps);
         CHECK(st.newton >= st.steps);
