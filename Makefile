@@ -56,5 +56,9 @@ compliance: setup
 msl: setup
 	$(PY) tests/msl/run.py --update
 
+# the front end's mutation fuzzer, long: 100 000 inputs (make test runs 300)
+fuzz: setup
+	$(PY) tests/fuzz/fuzz.py -n 100000 --keep $(OUT)/fuzz --report $(OUT)/fuzz.txt
+
 clean:
 	rm -rf build $(OUT) .pytest_cache

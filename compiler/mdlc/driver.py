@@ -27,7 +27,7 @@ from .ir import ast
 from .ir.causal import CausalModel
 from .ir.equations import Equations
 from .ir.flat import FlatModel
-from .ir.source import MdlcError
+from .ir.source import MdlcError, Span
 from .ir.sysgraph import SystemGraph
 from .library import Library, package_place, read_source, stdlib_dir
 from .normaltree import normal_tree
@@ -239,9 +239,12 @@ def _default_model(sd: ast.StoredDefinition, path: str) -> str:
     if len(models) == 1:
         return qual(models[0].name)
     if not models:
-        raise MdlcError(f"'{path}' has no non-partial top-level model; name one with --model")
+        # at the first class the file has (else its start): the place to look
+        where = sd.classes[0].span if sd.classes else Span(path, 1, 1)
+        raise MdlcError(f"'{path}' has no non-partial top-level model; name one with --model",
+                        where)
     raise MdlcError(f"'{path}' has {len(models)} models ({', '.join(c.name for c in models)});"
-                    " choose one with --model")
+                    " choose one with --model", models[1].span)
 
 
 def compile_model(c: Compilation, until: str = "codegen") -> Compilation:

@@ -1174,10 +1174,6 @@ def run(args) -> int:
     c = load(args.file, args.include, args.model, timings)
     args._library = c.library
     compile_model(c)
-    if not args.internal_variables and _nothing_to_record(c.causal):
-        print(f"warning: '{c.model_name}' has no states and no top-level outputs: the FMU "
-              "exposes only its parameters, so an importer records nothing; export with "
-              "--internal-variables to expose its variables", file=sys.stderr)
     out = Path(args.output or (c.model_name.split(".")[-1] + ".fmu"))
     t0 = time.perf_counter()
     build_fmu(c, out, fmi=args.fmi, kinds=KINDS[args.kind], internal=args.internal_variables)
@@ -1185,5 +1181,9 @@ def run(args) -> int:
     if args.timings:
         for stage, seconds in timings:
             print(f"  {stage:12s} {seconds * 1000:9.1f} ms", file=sys.stderr)
+    if not args.internal_variables and _nothing_to_record(c.causal):
+        print(f"warning: '{c.model_name}' has no states and no top-level outputs: the FMU "
+              "exposes only its parameters, so an importer records nothing; export with "
+              "--internal-variables to expose its variables", file=sys.stderr)
     print(f"built {out} (FMI {args.fmi}.0, {' + '.join(KINDS[args.kind])})")
     return 0

@@ -335,8 +335,8 @@ def test_discrete_variable_read_before_assignment_takes_pre():
      "    end when;\n  end when;\nend M;", (5, 5), "cannot be nested"),
     ("model M\n  Real x;\nalgorithm\n  while x < 1 loop\n    x := 1;\n  end while;\nend M;",
      (4, 3), "while-loops are only supported in functions"),
-    ("model M\n  Real x;\ninitial algorithm\n  x := 1;\nend M;", (3, 1),
-     "initial algorithm sections are not supported"),
+    ("model M\n  Real x;\ninitial algorithm\n  when time > 1 then\n    x := 1;\n  end when;\n"
+     "end M;", (3, 1), "an initial algorithm cannot contain a when-statement"),
     ("model M\n  Real x;\nequation\n  x = pre(2*x);\nend M;", (4, 11),
      "pre() needs a variable"),
     ("model M\n  Real x;\nequation\n  x = time;\n  assert(x > 0, \"m\", level = 3);\nend M;",
