@@ -212,3 +212,26 @@ def test_a_class_containing_itself_is_an_error_not_an_endless_instantiation():
     assert info.value.diagnostics[0].span.line == 5
     with pytest.raises(MdlcError, match="cannot contain itself"):
         flat("model N\n  model Inner\n    N n;\n  end Inner;\n  Inner i;\nend N;\n", "N")
+
+
+@pytest.mark.parametrize("imports, message", [
+    ("import P.y;", "'P.y' is protected and cannot be imported"),
+    ("import P.*;", "unknown name 'y'"),  # only public elements come in
+    ("import Q.*;\n  import R.*;", "'y' is ambiguous: the unqualified imports of Q, R"),
+])
+def test_imports_of_constants_follow_mls_13_2_1(imports, message):
+    text = ("package P\n  constant Real x = 1;\nprotected\n  constant Real y = 2;\nend P;\n"
+            "package Q\n  constant Real y = 3;\nend Q;\n"
+            "package R\n  constant Real y = 4;\nend R;\n"
+            f"model M\n  {imports}\n  Real z = y;\nend M;\n")
+    with pytest.raises(MdlcError) as info:
+        flat(text)
+    d = info.value.diagnostics[0]
+    assert message in d.message and d.span.line in (13, 14), (d.message, d.span)
+
+
+def test_an_imported_constant_from_one_unqualified_import_is_found():
+    text = ("package Q\n  constant Real y = 3;\nend Q;\n"
+            "model M\n  import Q.*;\n  Real z = y;\nend M;\n")
+    (eq,) = [e for e in flat(text).equations if e.lhs == fx.Var("z")]
+    assert eq.rhs == fx.Num(3.0)

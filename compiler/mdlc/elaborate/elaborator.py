@@ -1339,19 +1339,40 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         return self.flatten(decl.modification.binding, Ctx(None, cls))
 
     def _imported_constant(self, name: str, scope: ClassNode | None) -> Value | None:
-        """`name` imported as a constant by an import clause of scope or an enclosing class."""
+        """`name` imported as a constant by an import clause of scope or an enclosing
+        class. MLS 13.2.1: a protected element cannot be imported (an unqualified
+        import brings only public ones), and a name that two unqualified imports
+        of one scope provide is ambiguous."""
         while scope is not None:
+            found: list[tuple[ast.Import, Value]] = []
             for imp in scope.imports:
                 if imp.wildcard:
-                    cls = self.lib.find(".".join(imp.path), self.lib.root)
-                    value = self._constant_of(cls, name) if cls is not None else None
+                    cls, const = self.lib.find(".".join(imp.path), self.lib.root), name
                 elif (imp.alias or imp.path[-1]) == name and len(imp.path) > 1:
                     cls = self.lib.find(".".join(imp.path[:-1]), self.lib.root)
-                    value = self._constant_of(cls, imp.path[-1]) if cls is not None else None
+                    const = imp.path[-1]
                 else:
                     continue
-                if value is not None:
-                    return value
+                if cls is None:
+                    continue
+                decl, _ = self.expand(cls).by_name.get(const, (None, None))
+                if decl is not None and decl.protected and decl.variability == "constant":
+                    if imp.wildcard:
+                        continue  # `import P.*` brings only P's public elements
+                    raise MdlcError(f"'{cls.qualified}.{const}' is protected and cannot be "
+                                    "imported", imp.span)
+                value = self._constant_of(cls, const)
+                if value is None:
+                    continue
+                if not imp.wildcard:
+                    return value  # a qualified import names it: no ambiguity
+                found.append((imp, value))
+            if len(found) > 1:
+                raise MdlcError(f"'{name}' is ambiguous: the unqualified imports of "
+                                f"{', '.join('.'.join(i.path) for i, _ in found)} all provide "
+                                "it", found[1][0].span)
+            if found:
+                return found[0][1]
             scope = scope.parent
         return None
 
