@@ -235,3 +235,15 @@ def test_an_imported_constant_from_one_unqualified_import_is_found():
             "model M\n  import Q.*;\n  Real z = y;\nend M;\n")
     (eq,) = [e for e in flat(text).equations if e.lhs == fx.Var("z")]
     assert eq.rhs == fx.Num(3.0)
+
+
+def test_connects_to_a_disabled_conditional_component_are_dropped():
+    """MLS 4.4.5: connect(u, addD.u1) with `Blocks.Add addD if withD` and withD = false
+    is removed, as the MSL's LimPID writes it; with withD = true it is kept."""
+    text = ("model M\n  parameter Boolean withD = {on};\n  Blocks.Constant c(k = 2);\n"
+            "  Blocks.Add addD(k1 = 3) if withD;\n  Blocks.Gain g(k = 1);\nequation\n"
+            "  connect(c.y, addD.u1);\n  connect(c.y, addD.u2);\n  connect(c.y, g.u);\nend M;")
+    off = flat(text.format(on="false"))
+    assert not any(n.startswith("addD.") for n in off.variables)
+    on = flat(text.format(on="true"))
+    assert {"addD.u1", "addD.u2", "addD.y"} <= set(on.variables)

@@ -33,6 +33,8 @@ class Connections:
     # ------------------------------------------------------------ connect-equations
 
     def _connect(self, eq: ast.ConnectEquation, ctx: Ctx, out: list[FlatEquation]) -> None:
+        if self._in_disabled_component(eq.a, ctx) or self._in_disabled_component(eq.b, ctx):
+            return  # a connector of a disabled conditional component (MLS §4.4.5)
         a = self._connector(eq.a, ctx)
         b = self._connector(eq.b, ctx)
         if a is None or b is None:
@@ -45,6 +47,14 @@ class Connections:
             if x is None or y is None:
                 continue
             self._connect_pair(x, y, eq, out, ctx.inst.path if ctx.inst else "")
+
+    def _in_disabled_component(self, ref: ast.NameRef, ctx: Ctx) -> bool:
+        """Does ref name a connector inside a disabled conditional component
+        (`addD.u1` of `Add addD if with_D`)?"""
+        for k in range(1, len(ref.parts)):
+            if self.resolve(ast.NameRef(ref.parts[:k], ref.span, ref.is_global), ctx) is None:
+                return True
+        return False
 
     def _connector(self, ref: ast.NameRef, ctx: Ctx):
         node = self.resolve(ref, ctx)
