@@ -445,9 +445,9 @@ int mdlc_fmu_setup(mdlc_fmu *f, const char *fn, int tolerance_defined, double to
         return mdlc_fmu_fail(f, MDLC_ERROR, "%s: the stop time %g is before the start time %g", fn,
                              stop_time, start_time);
     if (tolerance_defined) {
-        if (!(tolerance > 0) || !isfinite(tolerance))
-            return mdlc_fmu_fail(f, MDLC_ERROR, "%s: the tolerance must be positive (got %g)",
-                                 fn, tolerance);
+        if (!(tolerance > 0 && tolerance < 1)) /* a relative error, as the simulator's */
+            return mdlc_fmu_fail(f, MDLC_ERROR, "%s: the tolerance must lie between 0 and 1 "
+                                 "(got %g)", fn, tolerance);
         f->tolerance = tolerance;
     }
     f->start_time = f->t = start_time;

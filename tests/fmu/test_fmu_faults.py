@@ -229,3 +229,19 @@ def test_a_damaged_serialized_state_is_refused(fmi, fmu_dir, tmp_path):
     (s.setFMUstate if fmi == 2 else s.setFMUState)(restored)
     assert _get_real(s, md, cv) == at_save
     s.freeInstance()
+
+
+@pytest.mark.parametrize("tolerance", [1.0, 10.0, 0.0, -1e-3, math.nan])
+def test_a_tolerance_outside_0_1_is_refused_at_setup(tolerance, fmu_dir, tmp_path):
+    """fmi2SetupExperiment refuses a tolerance that is no relative error (the
+    simulator's --tolerance rule), with a logged reason; a good one is taken."""
+    fmu = build(RLC, fmu_dir, fmi=2)
+    md = model_description(fmu)
+    log = Log()
+    s = _instance(fmu, extract(fmu, tmp_path / "x"), md, "cs", log)
+    with pytest.raises(Exception):
+        s.setupExperiment(tolerance=tolerance, startTime=0.0, stopTime=1.0)
+    assert "the tolerance must lie between 0 and 1" in log.errors()[-1]
+    s.reset()
+    s.setupExperiment(tolerance=1e-6, startTime=0.0, stopTime=1.0)
+    s.freeInstance()
