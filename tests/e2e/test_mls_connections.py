@@ -169,3 +169,19 @@ def test_cauer_low_pass_matches_the_msl_reference(tmp_path):
     assert proc.returncode == 0, proc.stderr
     proc = mdlc("compare", out, case / "CauerLowPassAnalog.csv", "--vars", ",".join(signals))
     assert f"compare: {len(signals)} passed, 0 failed" in proc.stdout, proc.stdout + proc.stderr
+
+
+def test_a_balanced_component_may_leave_a_connector_to_its_connections(tmp_path, simulate):
+    """MLS 9.2 with a component M whose third connector appears in none of its own
+    equations (M is balanced: 3 equations, 6 unknowns less 3 flows): the connection
+    set {m.c1, m.c2, m.c3} gives c3.e = c1.e = 2 and c3.f = -(3 + 4)."""
+    model = tmp_path / "LeftToConnections.mdl"
+    model.write_text(
+        "model LeftToConnections\n  connector C\n    Real e;\n    flow Real f;\n  end C;\n"
+        "  model M\n    C c1, c2, c3;\n  equation\n    c1.e = 2.0;\n    c1.f = 3.0;\n"
+        "    c2.f = 4.0;\n  end M;\n  M m;\nequation\n  connect(m.c1, m.c2);\n"
+        "  connect(m.c2, m.c3);\n  annotation(experiment(StopTime = 0.1, Interval = 0.1));\n"
+        "end LeftToConnections;\n")
+    res = simulate(model)
+    assert res["m.c3.e"][-1] == pytest.approx(2.0) and res["m.c2.e"][-1] == pytest.approx(2.0)
+    assert res["m.c3.f"][-1] == pytest.approx(-7.0)

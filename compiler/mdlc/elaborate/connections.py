@@ -74,6 +74,7 @@ class Connections:
                 raise MdlcError(f"cannot connect '{x.path}' ({_kind(tx)}) to '{y.path}' "
                                 f"({_kind(ty)})", eq.span)
             for t in (tx, ty):
+                self.connected.add(t.name)
                 if t.component == scope:
                     self.outside_connected.add(t.name)
             self.connections.append(Connection(x.path, y.path, eq.span))
@@ -319,8 +320,10 @@ class Connections:
         if not terms:
             return
         own = self.equations[start:]
+        n_unbalanced = len(self.imbalanced)
         self._check_local_balance(inst, len(own) + sum(
             len(self.binding_equations.get(t, ())) for t in self.terminals_of[path]))
+        balanced = len(self.imbalanced) == n_unbalanced
         pairs, used = _two_terminal_elements(own, terms, self.terminals, self.variables,
                                              path + ".")
         if used:
@@ -336,7 +339,11 @@ class Connections:
                 continue
             domain = self.terminals[t].domain
             across, through = f"{t}.{domain.across}", f"{t}.{domain.through}"
-            if not any(across in s or through in s for s in incid):
+            if not any(across in s or through in s for s in incid) and \
+                    not (balanced and t in self.connected):
+                # a connector its (balanced) component leaves to the connections is fine:
+                # MLS 9.2 gives its potential and flow (the compliance suite's
+                # SimpleEquations); in an unbalanced component it is the likely mistake
                 raise MdlcError(f"component '{path}' has no equations for its connector "
                                 f"'{t}': neither '{across}' nor '{through}' appears in them, "
                                 f"and it is not connected inside the component",

@@ -69,6 +69,7 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
         # terminals connected from inside their own component (the ports of a composite
         # model): they join its parts' nodes and get no terminal edge of their own
         self.outside_connected: set[str] = set()
+        self.connected: set[str] = set()  # terminals named by some connect
         # connectors with flows that define no domain (MLS equations): path -> instance,
         # and their connects (a, b, path of the component whose connect it is, span)
         self.mls_connectors: dict[str, Inst] = {}
