@@ -100,3 +100,35 @@ def test_constraining_clause_modifiers_apply_to_the_default_too():
     f = compiled(text, "M", "flat").flat
     assert f.variables["r.R"].binding.value == 7.0
     assert f.variables["r.T_ref"].binding.value == 280.0
+
+
+def test_without_constrainedby_the_declarations_modifiers_are_kept():
+    """MLS 7.3.2: without a constraining clause the declaration (its type and its
+    modifiers) is the constraint, so a redeclaration keeps them (the MSL's step
+    sources: `replaceable SignalSource signalSource(final startTime = startTime)`
+    redeclared as a Step); with one, only the clause's modifiers are kept."""
+    text = """package Lib
+  model Src
+    parameter Real k = 1;
+    parameter Real startTime = 0;
+    Real y;
+  equation
+    y = k*startTime;
+  end Src;
+  model Src2
+    extends Src;
+  end Src2;
+  model Plain
+    replaceable Src s(startTime = 3);
+  end Plain;
+  model Constrained
+    replaceable Src s(startTime = 3) constrainedby Src(k = 5);
+  end Constrained;
+  model A
+    Plain p(redeclare Src2 s(k = 2));
+    Constrained c(redeclare Src2 s);
+  end A;
+end Lib;"""
+    flat = compiled(text, "Lib.A", "flat").flat
+    assert (flat.variables["p.s.k"].value, flat.variables["p.s.startTime"].value) == (2.0, 3.0)
+    assert (flat.variables["c.s.k"].value, flat.variables["c.s.startTime"].value) == (5.0, 0.0)

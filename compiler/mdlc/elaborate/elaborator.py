@@ -470,10 +470,13 @@ class Elaborator(UserFunctions, Algorithms, Connections, Enumerations, Builtins)
             default = self.lib.lookup(decl.type_name.dotted, self._scope(decl.type_name, scope),
                                       decl.type_name.span)
             new = self._redeclared_class(outer.redeclare, decl, scope, pctx, default, path)
-            # MLS §7.3.2: the constraining clause's modifiers are kept, the
-            # original declaration's own modifiers are not
+            # MLS §7.3.2: the constraining clause's modifiers are kept, the original
+            # declaration's own modifiers are not; without a constraining clause the
+            # declaration itself constrains, so its modifiers are kept (the MSL's
+            # `replaceable SignalSource signalSource(final startTime = startTime)`
+            # redeclared as a Step in every step source)
             kept = _mod_from_ast(decl.constrainedby.modification, pctx) \
-                if decl.constrainedby is not None else Mod()
+                if decl.constrainedby is not None else own
             self.choices.append(ReplaceableChoice(path, default.qualified, new.qualified, True,
                                                   outer.redeclare.span))
             return new, _merge(outer, kept)
