@@ -74,7 +74,10 @@ def test_installed_mdlc_simulates_and_exports_an_fmu_outside_the_repository(inst
     (tmp_path / "RC.mdl").write_text(RC)
     where = _run_installed(site, tmp_path, "version")
     assert where.returncode == 0, where.stderr
-    assert str(site) in where.stdout and str(ROOT) not in where.stdout  # its own stdlib/runtime
+    # its own stdlib and runtime (the interpreter may well live in the repository's .venv)
+    for line in where.stdout.splitlines():
+        if line.startswith(("runtime", "stdlib")):
+            assert str(site) in line and str(ROOT) not in line, line
     proc = _run_installed(site, tmp_path, "simulate", "RC.mdl", "--output", "rc.csv", "--quiet")
     assert proc.returncode == 0, proc.stderr
     result = read_csv(tmp_path / "rc.csv")
